@@ -1,0 +1,130 @@
+"""Pinhole cameras and poses.
+
+Frames: the *camera* frame is OpenCV's (x right, y down, z forward, as COLMAP uses).
+``cam_from_world`` maps a world point to the camera frame: ``x_cam = R @ x_world + t``.
+The world frame of the reconstruction stages is COLMAP's ("sfm" frame, arbitrary scale) until
+the orient stage writes ``world_from_sfm``; after it, world is metres, z up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics, pixels; ``width`` x ``height`` image. Pixel centres at +0.5."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    def scaled(self, factor: float) -> "Intrinsics":
+        """Intrinsics of the same camera with the image resized by ``factor``."""
+        return Intrinsics(self.fx * factor, self.fy * factor, self.cx * factor, self.cy * factor,
+                          int(round(self.width * factor)), int(round(self.height * factor)))
+
+    def to_dict(self) -> dict:
+        return {"fx": self.fx, "fy": self.fy, "cx": self.cx, "cy": self.cy,
+                "width": self.width, "height": self.height}
+
+    @staticmethod
+    def from_dict(d: dict) -> "Intrinsics":
+        return Intrinsics(float(d["fx"]), float(d["fy"]), float(d["cx"]), float(d["cy"]),
+                          int(d["width"]), int(d["height"]))
+
+
+@dataclass(frozen=True)
+class Pose:
+    """``cam_from_world`` rigid motion: rotation ``R`` (3, 3) and translation ``t`` (3,)."""
+
+    R: np.ndarray
+    t: np.ndarray
+
+    @property
+    def center(self) -> np.ndarray:
+        """Camera centre in the world frame, (3,)."""
+        return -self.R.T @ self.t
+
+    @property
+    def world_from_cam(self) -> np.ndarray:
+        """(4, 4) world_from_cam matrix."""
+        m = np.eye(4)
+        m[:3, :3] = self.R.T
+        m[:3, 3] = self.center
+        return m
+
+    def to_cam(self, points_world: np.ndarray) -> np.ndarray:
+        """(n, 3) world points to the camera frame."""
+        return points_world @ self.R.T + self.t
+
+    def to_dict(self) -> dict:
+        return {"R": np.asarray(self.R).tolist(), "t": np.asarray(self.t).tolist()}
+
+    @staticmethod
+    def from_dict(d: dict) -> "Pose":
+        return Pose(np.asarray(d["R"], dtype=float), np.asarray(d["t"], dtype=float))
+
+    @staticmethod
+    def look_at(eye, target, up=(0.0, 0.0, 1.0)) -> "Pose":
+        """Camera at ``eye`` looking at ``target`` with image-up toward world ``up`` (world frame)."""
+        eye, target, up = (np.asarray(v, dtype=float) for v in (eye, target, up))
+        z = target - eye
+        z /= np.linalg.norm(z)
+        x = np.cross(z, up)
+        if np.linalg.norm(x) < 1e-9:  # looking straight along up: pick any right vector
+            x = np.cross(z, [1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.cross(z, [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        y = np.cross(z, x)
+        R = np.stack([x, y, z])  # rows: camera axes expressed in world
+        return Pose(R, -R @ eye)
+
+
+def project(points_world: np.ndarray, K: Intrinsics, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel coordinates (n, 2) of world points and their depth along the optical axis (n,)."""
+    pc = pose.to_cam(np.asarray(points_world, dtype=float))
+    z = pc[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = K.fx * pc[:, 0] / z + K.cx
+        v = K.fy * pc[:, 1] / z + K.cy
+    return np.stack([u, v], axis=1), z
+
+
+def pixel_rays(K: Intrinsics, pose: Pose, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """World-frame rays through pixel positions (n, 2): origins (n, 3) and unit directions (n, 3)."""
+    pixels = np.asarray(pixels, dtype=float)
+    d_cam = np.stack([(pixels[:, 0] - K.cx) / K.fx, (pixels[:, 1] - K.cy) / K.fy,
+                      np.ones(len(pixels))], axis=1)
+    d_world = d_cam @ pose.R  # R.T @ d for each row
+    d_world /= np.linalg.norm(d_world, axis=1, keepdims=True)
+    return np.broadcast_to(pose.center, d_world.shape).copy(), d_world
+
+
+@dataclass(frozen=True)
+class View:
+    """One registered frame: its name (the image's stem), intrinsics and ``cam_from_world``."""
+
+    name: str
+    intrinsics: Intrinsics
+    pose: Pose
+
+
+def views_to_json(views: list[View], frame: str = "sfm") -> dict:
+    """The ``poses.json`` document. ``frame`` names the world frame the poses are in."""
+    return {"frame": frame, "camera_convention": "opencv", "views": [
+        {"name": v.name, "intrinsics": v.intrinsics.to_dict(), "cam_from_world": v.pose.to_dict()}
+        for v in views]}
+
+
+def views_from_json(doc: dict) -> list[View]:
+    return [View(d["name"], Intrinsics.from_dict(d["intrinsics"]), Pose.from_dict(d["cam_from_world"]))
+            for d in doc["views"]]

@@ -1,0 +1,147 @@
+"""Every option of every stage, with its default, in one place.
+
+Each field's docstring gives its unit and, where the value comes from the paper
+(``../shared/reference/image-to-bim-paper.txt``, section 3), the paper's value. Where our default
+differs from the paper's, the docstring says why. Stages never modify the options they are given.
+Named presets are plain instances in ``PRESETS``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+
+@dataclass(frozen=True)
+class FramesOptions:
+    video_frames: int = 60
+    """Frames taken evenly from a video input."""
+    label_format: str = "ids"
+    """How masks encode classes: ``ids``, ``paper-exterior``, ``paper-interior`` or a PALETTE.json path."""
+    palette_tolerance: float = 60.0
+    """Largest RGB distance (0..441) from a palette colour that still counts as that class."""
+
+
+@dataclass(frozen=True)
+class PosesOptions:
+    camera: tuple[float, float, float, float] | None = None
+    """Known pinhole intrinsics fx, fy, cx, cy in pixels; None: a prior from the image size."""
+    prior_focal_factor: float = 1.2
+    """Without known intrinsics, focal length prior = factor x max(width, height), pixels."""
+    matcher: str = "auto"
+    """``sequential`` (ordered frames), ``exhaustive`` (small sets) or ``auto`` (exhaustive up to exhaustive_max)."""
+    exhaustive_max: int = 40
+    """``auto`` matches every pair up to this many images, sequentially above."""
+    sequential_overlap: int = 10
+    """Sequential matching: each frame is matched with this many following frames."""
+    max_num_features: int = 8192
+    """SIFT features per image."""
+    min_registered_fraction: float = 0.5
+    """Fewer registered images than this share of the input fails the stage."""
+    min_registered: int = 3
+    """Fewer registered images than this fails the stage."""
+    num_threads: int = 1
+    """pycolmap threads; 1 with a fixed seed makes a run repeat exactly."""
+    seed: int = 0
+    """Random seed for pycolmap's RANSAC and mapping."""
+
+
+@dataclass(frozen=True)
+class CloudOptions:
+    min_track_length: int = 2
+    """SfM points seen in fewer images are dropped."""
+    max_reprojection_error_px: float = 4.0
+    """SfM points with a larger mean reprojection error are dropped, pixels."""
+
+
+@dataclass(frozen=True)
+class OrientOptions:
+    door_height_m: float | None = None
+    """Known height of the doors, metres: scale = door_height_m / median measured door height."""
+    scale: float | None = None
+    """Known metres per reconstruction unit (``--scale``)."""
+
+
+@dataclass(frozen=True)
+class WallOptions:
+    outlier_neighbors: int = 20
+    """Statistical outlier removal: neighbours considered (paper: 20)."""
+    outlier_std_ratio: float = 3.0
+    """Statistical outlier removal: standard-deviation ratio (paper: 3.0)."""
+    voxel_size_m: float = 0.01
+    """Voxel down-sampling size, metres (paper: 0.01)."""
+    ransac_distance_m: float = 0.3
+    """Inlier distance for wall planes, metres (paper: 0.3)."""
+    ransac_iterations: int = 1000
+    """RANSAC iterations per plane (paper: 1000)."""
+    max_walls: int = 200
+    """Largest number of wall planes to extract (paper: a predefined maximum)."""
+    min_points: int = 100
+    """Stop when fewer wall points remain (paper: 100)."""
+    max_normal_z: float = 0.2
+    """Only near-vertical planes are walls: |normal z| at most this (about 11.5 degrees off vertical)."""
+
+
+@dataclass(frozen=True)
+class OpeningOptions:
+    method: str = "lift"
+    """``dbscan`` (the paper: clusters of window and door points) or ``lift`` (masks lifted onto walls)."""
+    window_eps_m: float = 0.32
+    """DBSCAN radius for window points, metres (paper: 0.32)."""
+    window_min_points: int = 60
+    """DBSCAN core size for window points (paper: 60)."""
+    door_eps_m: float = 0.85
+    """DBSCAN radius for door points, metres (paper: 0.85)."""
+    door_min_points: int = 25
+    """DBSCAN core size for door points (paper: 25)."""
+    max_host_distance_m: float = 0.5
+    """An opening farther than this from every wall plane gets no host and is dropped, metres."""
+
+
+@dataclass(frozen=True)
+class SegmentOptions:
+    detector: str | None = None
+    """YOLO-World ONNX model path."""
+    sam_encoder: str | None = None
+    """SAM 2.1 encoder ONNX model path."""
+    sam_decoder: str | None = None
+    """SAM 2.1 decoder ONNX model path."""
+    wall_confidence: float = 0.10
+    """Detection threshold for walls: low, to raise recall (paper: lower for walls)."""
+    opening_confidence: float = 0.30
+    """Detection threshold for windows and doors: higher, for precision (paper: higher)."""
+    merge_iou: float = 0.5
+    """Boxes of one class with IoU above this are merged into one (paper: 0.5)."""
+    mask_threshold: float = 0.0
+    """SAM logit threshold for a mask pixel."""
+
+
+@dataclass(frozen=True)
+class NerfOptions:
+    steps: int = 3000
+    """Training iterations."""
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Everything one ``image2bim run`` needs, grouped by stage."""
+
+    frames: FramesOptions = field(default_factory=FramesOptions)
+    segment: SegmentOptions = field(default_factory=SegmentOptions)
+    poses: PosesOptions = field(default_factory=PosesOptions)
+    cloud: CloudOptions = field(default_factory=CloudOptions)
+    nerf: NerfOptions = field(default_factory=NerfOptions)
+    orient: OrientOptions = field(default_factory=OrientOptions)
+    walls: WallOptions = field(default_factory=WallOptions)
+    openings: OpeningOptions = field(default_factory=OpeningOptions)
+    backend: str = "sparse"
+    """Labelled reconstruction: ``sparse`` (SfM points), ``nerf`` or ``auto`` (nerf with a CUDA GPU)."""
+
+
+#: Named starting points; tweak with ``dataclasses.replace``.
+PRESETS: dict[str, RunOptions] = {
+    "default": RunOptions(),
+    "indoor-walk": RunOptions(poses=PosesOptions(matcher="sequential")),
+    "drone-survey": RunOptions(poses=PosesOptions(matcher="sequential", sequential_overlap=15)),
+}
+
+__all__ = [name for name in dir() if name.endswith("Options")] + ["PRESETS", "replace"]
