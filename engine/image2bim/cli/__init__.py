@@ -17,6 +17,7 @@ from ..errors import Image2BimError
 #: Command modules under ``image2bim.cli``, in the order ``--help`` lists them.
 COMMANDS = [
     "run",
+    "demo",
     "validate",
 ]
 
