@@ -1,0 +1,191 @@
+"""Stage "frames": image folders and videos in, frame list and label-id masks out."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from image2bim.errors import InputError
+from image2bim.frames import load_frames, natural_key, prepare_frames
+from image2bim.labels import DOOR, PALETTES, WALL, WINDOW
+from image2bim.options import FramesOptions
+from image2bim.stages import read_record
+from image2bim.workspace import Workspace
+
+W, H = 160, 120
+
+
+def _image(seed):
+    return np.random.default_rng(seed).integers(0, 255, (H, W, 3), dtype=np.uint8)
+
+
+def _ids_mask():
+    """Left third wall, a window block and a door block, background elsewhere."""
+    m = np.zeros((H, W), np.uint8)
+    m[:, : W // 3] = WALL
+    m[20:60, 70:110] = WINDOW
+    m[60:120, 120:150] = DOOR
+    return m
+
+
+def _folder(tmp_path, names=("img1", "img2", "img10"), masks=True):
+    img_dir, mask_dir = tmp_path / "images", tmp_path / "masks"
+    img_dir.mkdir()
+    mask_dir.mkdir()
+    for i, n in enumerate(names):
+        cv2.imwrite(str(img_dir / f"{n}.jpg"), _image(i))
+        if masks:
+            cv2.imwrite(str(mask_dir / f"{n}.png"), _ids_mask())
+    return img_dir, mask_dir
+
+
+def test_natural_sort_order():
+    assert sorted(["img10", "img2", "img1"], key=natural_key) == ["img1", "img2", "img10"]
+
+
+def test_folder_is_listed_in_natural_order_and_read_in_place(tmp_path):
+    img_dir, mask_dir = _folder(tmp_path)
+    ws = Workspace(tmp_path / "out").create()
+    res = prepare_frames(ws, img_dir, mask_dir)
+    assert [f.name for f in res.frames] == ["img1", "img2", "img10"]
+    assert res.kind == "folder" and res.masks_written == 3 and not res.skipped
+    doc = json.loads(ws.frames_json.read_text())
+    assert doc["kind"] == "folder" and doc["source"] == str(img_dir.resolve())
+    assert doc["frames"][2] == {"name": "img10", "path": str((img_dir / "img10.jpg").resolve()),
+                                "width": W, "height": H}
+    assert not ws.frames.exists()  # folder input is not copied
+    ids = cv2.imread(str(ws.mask_path("img2")), cv2.IMREAD_UNCHANGED)
+    assert ids.dtype == np.uint8 and np.array_equal(ids, _ids_mask())
+    assert load_frames(ws) == res.frames
+
+
+def test_second_run_skips_and_changed_option_reruns(tmp_path):
+    img_dir, mask_dir = _folder(tmp_path)
+    ws = Workspace(tmp_path / "out").create()
+    prepare_frames(ws, img_dir, mask_dir)
+    finished = read_record(ws, "frames")["finished_at"]
+    mtime = ws.mask_path("img1").stat().st_mtime_ns
+    again = prepare_frames(ws, img_dir, mask_dir)
+    assert again.skipped and again.masks_written == 0 and len(again.frames) == 3
+    assert ws.mask_path("img1").stat().st_mtime_ns == mtime
+    assert read_record(ws, "frames")["finished_at"] == finished
+    changed = prepare_frames(ws, img_dir, mask_dir, FramesOptions(palette_tolerance=30.0))
+    assert not changed.skipped and changed.masks_written == 3
+
+
+def test_video_frames_are_taken_evenly(tmp_path):
+    video = tmp_path / "walk.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (W, H))
+    for i in range(30):
+        img = np.full((H, W, 3), i * 8, np.uint8)  # brightness encodes the frame index
+        writer.write(img)
+    writer.release()
+    ws = Workspace(tmp_path / "out").create()
+    res = prepare_frames(ws, video, options=FramesOptions(video_frames=4))
+    assert res.kind == "video"
+    assert [f.name for f in res.frames] == ["frame_00000", "frame_00001", "frame_00002", "frame_00003"]
+    brightness = [cv2.imread(str(f.path)).mean() for f in res.frames]
+    # Frames 0, 10, 19, 29 of 0..29 (evenly spread, JPEG keeps the grey level within a few units).
+    assert np.allclose(brightness, [0, 80, 152, 232], atol=4)
+    assert all(f.path.parent == ws.frames and (f.width, f.height) == (W, H) for f in res.frames)
+
+
+def test_paper_palette_with_jpeg_noise(tmp_path):
+    img_dir, _ = _folder(tmp_path, names=("a",), masks=False)
+    pal = PALETTES["paper-interior"]
+    truth = _ids_mask()
+    rgb = np.zeros((H, W, 3), np.uint8)
+    for cid, colour in pal.items():
+        rgb[truth == cid] = colour
+    noisy = np.clip(rgb.astype(int) + np.random.default_rng(1).integers(-20, 21, rgb.shape), 0, 255)
+    ok, buf = cv2.imencode(".jpg", cv2.cvtColor(noisy.astype(np.uint8), cv2.COLOR_RGB2BGR),
+                           [cv2.IMWRITE_JPEG_QUALITY, 80])
+    # Saved as PNG (masks are PNG) but carrying JPEG and noise artefacts.
+    cv2.imwrite(str(tmp_path / "masks" / "a.png"), cv2.imdecode(buf, cv2.IMREAD_COLOR))
+    ws = Workspace(tmp_path / "out").create()
+    prepare_frames(ws, img_dir, tmp_path / "masks", FramesOptions(label_format="paper-interior"))
+    ids = cv2.imread(str(ws.mask_path("a")), cv2.IMREAD_UNCHANGED)
+    assert (ids == truth).mean() > 0.97
+
+
+def test_palette_json(tmp_path):
+    img_dir, _ = _folder(tmp_path, names=("a",), masks=False)
+    palette = tmp_path / "PALETTE.json"
+    palette.write_text(json.dumps({"wall": [200, 200, 200], "door": [255, 0, 0]}))
+    rgb = np.zeros((H, W, 3), np.uint8)
+    rgb[:, :50] = (200, 200, 200)
+    rgb[:, 50:60] = (250, 5, 5)
+    rgb[:, 60:] = (10, 120, 240)  # matches no class colour: background
+    cv2.imwrite(str(tmp_path / "masks" / "a.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    ws = Workspace(tmp_path / "out").create()
+    prepare_frames(ws, img_dir, tmp_path / "masks", FramesOptions(label_format=str(palette)))
+    ids = cv2.imread(str(ws.mask_path("a")), cv2.IMREAD_UNCHANGED)
+    assert set(np.unique(ids[:, :50])) == {WALL}
+    assert set(np.unique(ids[:, 50:60])) == {DOOR}
+    assert set(np.unique(ids[:, 60:])) == {0}
+
+
+def test_palette_json_unknown_class_is_named(tmp_path):
+    img_dir, mask_dir = _folder(tmp_path, names=("a",))
+    palette = tmp_path / "PALETTE.json"
+    palette.write_text(json.dumps({"roof": [1, 2, 3]}))
+    with pytest.raises(InputError, match=r"PALETTE\.json: unknown class 'roof'"):
+        prepare_frames(Workspace(tmp_path / "out").create(), img_dir, mask_dir,
+                       FramesOptions(label_format=str(palette)))
+
+
+@pytest.mark.parametrize("case, pattern", [
+    ("missing", r"nope: no such folder"),
+    ("empty", r"images: the images folder is empty"),
+    ("no-images", r"images: no images"),
+    ("unreadable", r"broken\.jpg: cannot read this image"),
+])
+def test_bad_image_input_is_named(tmp_path, case, pattern):
+    img_dir = tmp_path / "images"
+    if case != "missing":
+        img_dir.mkdir()
+    if case == "no-images":
+        (img_dir / "notes.txt").write_text("hello")
+    if case == "unreadable":
+        cv2.imwrite(str(img_dir / "good.jpg"), _image(0))
+        (img_dir / "broken.jpg").write_bytes(b"not a jpeg")
+    target = tmp_path / "nope" if case == "missing" else img_dir
+    ws = Workspace(tmp_path / "out").create()
+    with pytest.raises(InputError, match=pattern):
+        prepare_frames(ws, target)
+    assert not ws.frames_json.exists()
+
+
+def test_missing_masks_are_listed(tmp_path):
+    img_dir, mask_dir = _folder(tmp_path, names=[f"f{i}" for i in range(8)])
+    for i in (2, 3, 4, 5, 6, 7):
+        (mask_dir / f"f{i}.png").unlink()
+    ws = Workspace(tmp_path / "out").create()
+    with pytest.raises(InputError, match=r"masks missing for 6 of 8 images: f2\.png, f3\.png, .*, \.\.\."):
+        prepare_frames(ws, img_dir, mask_dir)
+    assert not ws.frames_json.exists()
+
+
+def test_mask_size_mismatch_is_named(tmp_path):
+    img_dir, mask_dir = _folder(tmp_path, names=("a", "b"))
+    cv2.imwrite(str(mask_dir / "b.png"), np.zeros((60, 80), np.uint8))
+    with pytest.raises(InputError, match=r"b\.png: mask is 80x60 but its image b\.jpg is 160x120"):
+        prepare_frames(Workspace(tmp_path / "out").create(), img_dir, mask_dir)
+
+
+def test_mask_values_above_class_ids_are_refused(tmp_path):
+    img_dir, mask_dir = _folder(tmp_path, names=("a",))
+    bad = _ids_mask()
+    bad[0, 0] = 255
+    cv2.imwrite(str(mask_dir / "a.png"), bad)
+    ws = Workspace(tmp_path / "out").create()
+    with pytest.raises(InputError, match=r"a\.png: mask values must be class ids 0\.\.5, found 255"):
+        prepare_frames(ws, img_dir, mask_dir)
+    assert not ws.mask_path("a").exists() and not ws.frames_json.exists()
+
+
+def test_empty_masks_folder_is_named(tmp_path):
+    img_dir, mask_dir = _folder(tmp_path, names=("a",), masks=False)
+    with pytest.raises(InputError, match=r"masks: the masks folder has no PNG masks"):
+        prepare_frames(Workspace(tmp_path / "out").create(), img_dir, mask_dir)
