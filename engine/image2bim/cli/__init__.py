@@ -19,6 +19,7 @@ COMMANDS = [
     "run",
     "demo",
     "validate",
+    "evaluate",
 ]
 
 
