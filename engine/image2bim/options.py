@@ -100,19 +100,35 @@ class OpeningOptions:
 @dataclass(frozen=True)
 class SegmentOptions:
     detector: str | None = None
-    """YOLO-World ONNX model path."""
+    """YOLO-World ONNX model path; None: $IMAGE2BIM_DETECTOR, else the models config file."""
     sam_encoder: str | None = None
-    """SAM 2.1 encoder ONNX model path."""
+    """SAM 2.1 encoder ONNX model path; None: $IMAGE2BIM_SAM_ENCODER, else the models config file."""
     sam_decoder: str | None = None
-    """SAM 2.1 decoder ONNX model path."""
+    """SAM 2.1 decoder ONNX model path; None: $IMAGE2BIM_SAM_DECODER, else the models config file."""
+    models_config: str | None = None
+    """JSON file {"detector", "sam_encoder", "sam_decoder"}; None: $IMAGE2BIM_MODELS_CONFIG, else
+    ``~/.config/image2bim/models.json`` (``$XDG_CONFIG_HOME`` honoured) when it exists."""
+    provider: str = "auto"
+    """onnxruntime provider: ``auto`` (CUDA when installed and a GPU is present, else CPU), ``cpu``, ``cuda``."""
     wall_confidence: float = 0.10
-    """Detection threshold for walls: low, to raise recall (paper: lower for walls)."""
+    """Detection threshold for walls: low, to raise recall (paper: lower for walls, value not given)."""
     opening_confidence: float = 0.30
-    """Detection threshold for windows and doors: higher, for precision (paper: higher)."""
+    """Detection threshold for windows and doors: higher, for precision (paper: higher, value not given)."""
     merge_iou: float = 0.5
     """Boxes of one class with IoU above this are merged into one (paper: 0.5)."""
+    merge_box: str = "weighted"
+    """How a merged group becomes one box: ``weighted`` (confidence-weighted mean corners) or ``union``."""
+    max_candidates: int = 1000
+    """Most-confident raw detections kept per class before merging (bounds the IoU matrix's memory)."""
+    class_names: tuple[str, ...] | None = None
+    """Detector class names in output order when the model has no ``names`` metadata, e.g. wall, window, door."""
+    sam_resize: str = "stretch"
+    """SAM input: ``stretch`` to 1024x1024 (SAM 2.1's own SAM2Transforms and the common ONNX export) or
+    ``pad`` (longest side to 1024, zero pad right and bottom, the SAM 1 convention)."""
     mask_threshold: float = 0.0
-    """SAM logit threshold for a mask pixel."""
+    """SAM logit threshold for a mask pixel (SAM's own: 0.0)."""
+    preview_palette: str | None = None
+    """Also write ``segment/NAME.png`` in this ``labels.PALETTES`` palette (e.g. paper-exterior); None: no."""
 
 
 @dataclass(frozen=True)

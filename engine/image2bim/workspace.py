@@ -60,6 +60,14 @@ class Workspace:
     def segment(self) -> Path:
         return self.root / "segment"
 
+    def detections_path(self, frame_name: str) -> Path:
+        """Boxes, scores and the fingerprint that made one frame's mask (resume marker)."""
+        return self.segment / f"{frame_name}.json"
+
+    def segment_preview_path(self, frame_name: str) -> Path:
+        """Optional colour-coded label image in one of the paper's palettes."""
+        return self.segment / f"{frame_name}.png"
+
     # Stage "poses"
     @property
     def sfm(self) -> Path:

@@ -1,0 +1,205 @@
+"""Stage "segment": label masks for every frame from the detector and SAM (paper, Algorithm 1).
+
+Reads ``frames.json`` (``{"frames": [{"name", "path", "width", "height"}]}``; a relative path is
+relative to the workspace), and for each frame: YOLO-World boxes (thresholded per class, merged),
+one SAM mask per box, painted walls first and openings on top. Writes per frame, each atomically:
+
+* ``masks/NAME.png``: uint8 class ids (1 wall, 2 window, 3 door, 0 elsewhere);
+* ``segment/NAME.json``: the boxes and scores, and the fingerprint (model files, options, image)
+  that made them; written last, so it marks the frame as done;
+* ``segment/NAME.png`` when ``preview_palette`` is set: the paper's colour-coded image.
+
+Resume: a frame whose mask exists and whose ``segment/NAME.json`` carries the current fingerprint
+is skipped, so a killed run restarts where it stopped and a changed model or threshold redoes every
+frame. The models are loaded only when some frame needs them. The result and ``stages/segment.json``
+say which onnxruntime provider ran (``CUDAExecutionProvider`` or ``CPUExecutionProvider``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import atomic_path, write_json
+from ..errors import InputError, StageError
+from ..labels import CLASS_NAMES
+from ..progress import Progress
+from ..stages import file_signature, options_dict, record_stage
+from ..workspace import Workspace
+
+STAGE = "segment"
+#: Options that change how, not what, is computed; they stay out of the fingerprint.
+_NOT_FINGERPRINTED = ("detector", "sam_encoder", "sam_decoder", "models_config", "provider")
+
+
+@dataclass
+class SegmentResult:
+    """What the stage did: frames in total, newly segmented, resumed; detections per class."""
+
+    frames: int
+    segmented: int
+    resumed: int
+    provider: str | None
+    detections: dict = field(default_factory=dict)
+    seconds: float = 0.0
+
+    @property
+    def skipped(self) -> bool:
+        """True when every frame was already done (the pipeline reports the stage as skipped)."""
+        return self.segmented == 0
+
+
+def read_frame_list(ws: Workspace) -> list[dict]:
+    """The frames of ``frames.json`` with absolute ``path``; InputError naming the file if bad."""
+    try:
+        data = json.loads(ws.frames_json.read_text(encoding="utf-8"))
+        frames = data["frames"]
+        out = []
+        for f in frames:
+            path = Path(f["path"])
+            out.append({**f, "name": str(f["name"]), "path": path if path.is_absolute() else ws.root / path})
+    except FileNotFoundError as exc:
+        raise StageError(STAGE, f"{ws.frames_json} not found: the frames stage must run first") from exc
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"{ws.frames_json}: not a frame list ({exc})") from exc
+    return out
+
+
+def read_rgb(path: Path) -> np.ndarray:
+    import cv2
+
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise InputError(f"{path}: cannot read the image (missing or not an image file)")
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB)
+
+
+class Segmenter:
+    """The three checked models with the options: ``label_map(image) -> (labels, detections)``."""
+
+    def __init__(self, paths, options):
+        from .detector import Detector
+        from .models import OnnxModel
+        from .sam import SamSegmenter
+
+        self.options = options
+        det = OnnxModel(paths.detector, "detector", options.provider)
+        enc = OnnxModel(paths.sam_encoder, "sam_encoder", options.provider)
+        dec = OnnxModel(paths.sam_decoder, "sam_decoder", options.provider)
+        self.detector = Detector(det, options)
+        self.sam = SamSegmenter(enc, dec, options)
+        self.provider = det.provider
+
+    def label_map(self, image_rgb: np.ndarray):
+        from .paint import paint_labels
+
+        detections = self.detector.detect(image_rgb)
+        masks = self.sam.segment(image_rgb, [d.box for d in detections])
+        labels = paint_labels(image_rgb.shape, [(d.class_id, m.mask, d.confidence)
+                                                for d, m in zip(detections, masks)])
+        return labels, detections, masks
+
+
+def _fingerprint(paths, options) -> dict:
+    import onnxruntime
+
+    from .models import model_signature
+
+    opts = {k: v for k, v in options_dict(options).items() if k not in _NOT_FINGERPRINTED}
+    return {"models": model_signature(paths), "options": opts, "onnxruntime": onnxruntime.__version__}
+
+
+def _frame_done(ws: Workspace, name: str, fingerprint: dict, image_sig: dict) -> bool:
+    det_path = ws.detections_path(name)
+    if not (ws.mask_path(name).exists() and det_path.exists()):
+        return False
+    try:
+        rec = json.loads(det_path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return rec.get("fingerprint") == fingerprint and rec.get("image") == image_sig
+
+
+def _write_png(path: Path, array: np.ndarray) -> None:
+    import cv2
+
+    with atomic_path(path) as tmp:
+        if not cv2.imwrite(str(tmp), array):
+            raise StageError(STAGE, f"could not write {path}")
+
+
+def segment_frames(ws: Workspace, options, progress: Progress | None = None) -> SegmentResult:
+    """Segment every frame of ``ws.frames_json`` into ``ws.mask_path(name)``; resumes per frame.
+
+    ``options``: SegmentOptions (a RunOptions is accepted and its ``segment`` used). Raises
+    InputError when the models are missing or do not fit, StageError when no frame list exists.
+    """
+    from .models import resolve_model_paths
+    from .paint import colour_labels
+
+    options = getattr(options, "segment", options)
+    progress = progress or Progress()
+    t0 = time.perf_counter()
+    paths = resolve_model_paths(options).require()
+    frames = read_frame_list(ws)
+    if not frames:
+        raise StageError(STAGE, f"{ws.frames_json} lists no frames")
+    fingerprint = json.loads(json.dumps(_fingerprint(paths, options), default=str))
+    ws.masks.mkdir(parents=True, exist_ok=True)
+    ws.segment.mkdir(parents=True, exist_ok=True)
+    segmenter, provider = None, None
+    counts = {CLASS_NAMES[c]: 0 for c in (1, 2, 3)}
+    segmented = resumed = 0
+    for i, frame in enumerate(frames):
+        name = frame["name"]
+        progress.update(i, len(frames), f"{name}")
+        image_sig = json.loads(json.dumps(file_signature(frame["path"]) if Path(frame["path"]).exists()
+                                          else {"path": str(frame["path"])}))
+        if _frame_done(ws, name, fingerprint, image_sig):
+            rec = json.loads(ws.detections_path(name).read_text(encoding="utf-8"))
+            provider = provider or rec.get("provider")
+            for d in rec.get("detections", []):
+                counts[d["label_class"]] = counts.get(d["label_class"], 0) + 1
+            resumed += 1
+            continue
+        image = read_rgb(frame["path"])
+        if segmenter is None:
+            segmenter = Segmenter(paths, options)
+            provider = segmenter.provider
+        t_frame = time.perf_counter()
+        labels, detections, masks = segmenter.label_map(image)
+        _write_png(ws.mask_path(name), labels)
+        if options.preview_palette:
+            import cv2
+
+            _write_png(ws.segment_preview_path(name),
+                       cv2.cvtColor(colour_labels(labels, options.preview_palette), cv2.COLOR_RGB2BGR))
+        dets = []
+        for d, m in zip(detections, masks):
+            item = d.to_dict()
+            item.update(label_class=CLASS_NAMES[d.class_id], mask_pixels=int(m.mask.sum()),
+                        mask_score=round(m.score, 5))
+            dets.append(item)
+            counts[item["label_class"]] += 1
+        write_json(ws.detections_path(name), {
+            "frame": name, "width": int(image.shape[1]), "height": int(image.shape[0]),
+            "provider": segmenter.provider, "seconds": round(time.perf_counter() - t_frame, 4),
+            "detections": dets, "image": image_sig, "fingerprint": fingerprint,
+        })
+        segmented += 1
+    progress.update(len(frames), len(frames), f"{segmented} segmented, {resumed} resumed")
+    seconds = time.perf_counter() - t0
+    result = SegmentResult(len(frames), segmented, resumed, provider, counts, seconds)
+    if segmented or not ws.stage_record(STAGE).exists():
+        record_stage(ws, STAGE, {**fingerprint, "frames": [f["name"] for f in frames]},
+                     [ws.mask_path(f["name"]) for f in frames], seconds,
+                     counts={"frames": len(frames), "segmented": segmented, "resumed": resumed,
+                             "provider": provider, **{f"{k}_boxes": v for k, v in counts.items()}})
+    return result
+
+
+__all__ = ["SegmentResult", "segment_frames", "read_frame_list", "Segmenter"]
