@@ -16,6 +16,7 @@ from ..errors import Image2BimError
 
 #: Command modules under ``image2bim.cli``, in the order ``--help`` lists them.
 COMMANDS = [
+    "synth",
     "run",
     "demo",
     "validate",

@@ -1,0 +1,213 @@
+"""Ray-cast a procedural building into images, label masks and depth, and write a scene folder.
+
+Rendering uses open3d's ``RaycastingScene`` on the CPU: one ray per pixel centre, the hit
+triangle gives the label (``Mesh.labels``), the hit point the solid-texture albedo, and the
+triangle normal a two-sided Lambertian shade under a fixed light plus ambient. Misses are sky
+(label 0). Ray directions have camera-frame z = 1, so the hit distance is the z-depth.
+
+Output folder (``render_scene``)::
+
+    images/frame_0000.jpg   RGB, JPEG quality 92
+    masks/frame_0000.png    uint8 class ids (``labels.py``), or the paper's palette as RGB
+    depth/frame_0000.npy    float32 z-depth in the camera frame, metres, inf where nothing is hit
+    poses.json              true poses, ``views_to_json(views, frame="world")``
+    gt_bim.json             the true bim.json (schema 1.0)
+    scene.json              kind, seed, size, intrinsics, camera_arg "fx,fy,cx,cy", door_height_m, counts
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import labels as L
+from ..atomic import atomic_path, write_bytes, write_json
+from ..errors import InputError
+from ..geometry.camera import Intrinsics, Pose, View, views_to_json
+from .buildings import DEFAULT_IMAGES, KINDS, Building, build_building
+from .texture import albedo
+
+JPEG_QUALITY = 92
+FOCAL_FACTOR = 0.8
+"""fx = fy = this x image width, pixels (about a 64 degree horizontal field of view)."""
+LIGHT_DIRECTION = (0.35, 0.55, 0.76)
+"""Direction toward the light, world frame (normalised before use)."""
+AMBIENT = 0.4
+"""Share of the light that reaches every surface regardless of its normal."""
+MASK_FORMATS = ("ids", "paper-interior", "paper-exterior")
+
+
+def intrinsics_for(size: tuple[int, int]) -> Intrinsics:
+    """The synthetic camera for a ``(width, height)`` image: fx = fy = 0.8 width, centred."""
+    w, h = size
+    return Intrinsics(FOCAL_FACTOR * w, FOCAL_FACTOR * w, w / 2.0, h / 2.0, int(w), int(h))
+
+
+@dataclass
+class Frame:
+    """One rendered view: rgb (h, w, 3) uint8, labels (h, w) uint8, depth (h, w) float32 metres."""
+
+    rgb: np.ndarray
+    labels: np.ndarray
+    depth: np.ndarray
+
+
+class Renderer:
+    """A building's mesh loaded once into a ray-casting scene."""
+
+    def __init__(self, building: Building):
+        import open3d as o3d
+
+        self.building = building
+        self._scene = o3d.t.geometry.RaycastingScene()
+        self._scene.add_triangles(o3d.core.Tensor(building.mesh.vertices.astype(np.float32)),
+                                  o3d.core.Tensor(building.mesh.triangles.astype(np.uint32)))
+        self._o3d = o3d
+        self._dirs_cache: dict = {}
+
+    def _camera_dirs(self, K: Intrinsics) -> np.ndarray:
+        key = (K.fx, K.fy, K.cx, K.cy, K.width, K.height)
+        if key not in self._dirs_cache:
+            jj, ii = np.meshgrid(np.arange(K.width) + 0.5, np.arange(K.height) + 0.5)
+            self._dirs_cache[key] = np.stack([(jj - K.cx) / K.fx, (ii - K.cy) / K.fy, np.ones_like(jj)],
+                                             axis=-1).reshape(-1, 3)
+        return self._dirs_cache[key]
+
+    def render(self, K: Intrinsics, pose: Pose) -> Frame:
+        d_cam = self._camera_dirs(K)
+        d = d_cam @ pose.R  # world directions with camera z = 1: t_hit is the z-depth
+        rays = np.concatenate([np.broadcast_to(pose.center, d.shape), d], axis=1).astype(np.float32)
+        ans = self._scene.cast_rays(self._o3d.core.Tensor(rays))
+        t = ans["t_hit"].numpy().astype(np.float64)
+        prim = ans["primitive_ids"].numpy().astype(np.int64)
+        normals = ans["primitive_normals"].numpy().astype(np.float64)
+        hit = np.isfinite(t)
+        mesh = self.building.mesh
+        labels = np.zeros(len(t), dtype=np.uint8)
+        labels[hit] = mesh.labels[prim[hit]]
+
+        d_unit = d / np.linalg.norm(d, axis=1, keepdims=True)
+        # Sky: brighter toward the horizon.
+        elev = np.clip(d_unit[:, 2], 0.0, 1.0)[:, None]
+        rgb = (1 - elev) * np.array([0.78, 0.86, 0.95]) + elev * np.array([0.36, 0.55, 0.85])
+        if hit.any():
+            th, dh, nh = t[hit], d[hit], normals[hit]
+            points = pose.center + th[:, None] * dh
+            du = d_unit[hit]
+            cos_view = np.sum(nh * du, axis=1)
+            nh = np.where(cos_view[:, None] > 0, -nh, nh)  # two-sided: the side the camera sees
+            slant = np.maximum(np.abs(cos_view), 0.2)
+            footprint = th / K.fx / slant  # one pixel on the surface, metres
+            light = np.asarray(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
+            shade = AMBIENT + (1 - AMBIENT) * np.clip(nh @ light, 0.0, 1.0)
+            rgb[hit] = albedo(points, mesh.materials[prim[hit]], footprint) * shade[:, None]
+        depth = np.where(hit, t, np.inf).astype(np.float32)
+        shape = (K.height, K.width)
+        return Frame((np.clip(rgb, 0, 1) * 255 + 0.5).astype(np.uint8).reshape(*shape, 3),
+                     labels.reshape(shape), depth.reshape(shape))
+
+
+def encode_mask(labels: np.ndarray, mask_format: str) -> np.ndarray:
+    """Class ids (h, w) as written: the ids themselves, or RGB in one of the paper's palettes."""
+    if mask_format == "ids":
+        return labels
+    rgb = np.zeros((*labels.shape, 3), dtype=np.uint8)  # colours the palette lacks are background
+    for cid, colour in L.PALETTES[mask_format].items():
+        rgb[labels == cid] = colour
+    return rgb
+
+
+@dataclass
+class SceneResult:
+    """What ``render_scene`` wrote: paths (absolute) and counts."""
+
+    out_dir: Path
+    images: list[Path]
+    masks: list[Path]
+    depths: list[Path]
+    poses_json: Path
+    gt_bim_json: Path
+    scene_json: Path
+    counts: dict = field(default_factory=dict)
+    camera_arg: str = ""
+    door_height_m: float = 0.0
+
+
+def _png_bytes(array: np.ndarray) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(array).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def _jpeg_bytes(array: np.ndarray) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(array).save(buf, format="JPEG", quality=JPEG_QUALITY)
+    return buf.getvalue()
+
+
+def render_scene(kind: str, out_dir, seed: int = 0, images: int | None = None, size=(640, 480),
+                 mask_format: str = "ids", progress=None) -> SceneResult:
+    """Render scene ``kind`` (one of ``KINDS``) from ``seed`` into ``out_dir``; see the module docstring.
+
+    images : frame count (default 40 for rooms, 150 for the facade); size : (width, height) pixels.
+    Every file is written to a temporary name and renamed, so a killed run leaves no half-file.
+    """
+    if kind not in KINDS:
+        raise InputError(f"unknown scene kind {kind!r}; choose one of {', '.join(KINDS)}")
+    if mask_format not in MASK_FORMATS:
+        raise InputError(f"unknown mask format {mask_format!r}; choose one of {', '.join(MASK_FORMATS)}")
+    width, height = (int(v) for v in size)
+    if width < 16 or height < 16 or width > 8192 or height > 8192:
+        raise InputError(f"image size {width}x{height} is outside 16..8192 pixels")
+    n = DEFAULT_IMAGES[kind] if images is None else int(images)
+    if n < 1:
+        raise InputError(f"--images must be at least 1, got {n}")
+    out = Path(out_dir).expanduser().resolve()
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: exists and is not a folder")
+
+    building = build_building(kind, seed)
+    K = intrinsics_for((width, height))
+    poses = building.camera_path(n)
+    renderer = Renderer(building)
+    if progress is not None:
+        progress.start_stage("synth")
+    names = [f"frame_{i:04d}" for i in range(n)]
+    res = SceneResult(out, [], [], [], out / "poses.json", out / "gt_bim.json", out / "scene.json")
+    for i, (name, pose) in enumerate(zip(names, poses)):
+        frame = renderer.render(K, pose)
+        res.images.append(out / "images" / f"{name}.jpg")
+        res.masks.append(out / "masks" / f"{name}.png")
+        res.depths.append(out / "depth" / f"{name}.npy")
+        write_bytes(res.images[-1], _jpeg_bytes(frame.rgb))
+        write_bytes(res.masks[-1], _png_bytes(encode_mask(frame.labels, mask_format)))
+        with atomic_path(res.depths[-1]) as tmp:
+            np.save(tmp, frame.depth)
+        if progress is not None:
+            progress.update(i + 1, n, name)
+
+    write_json(res.poses_json, views_to_json([View(nm, K, p) for nm, p in zip(names, poses)], frame="world"))
+    gt = building.gt
+    gt["source"]["image_count"] = n
+    gt["source"]["registered_images"] = n
+    write_json(res.gt_bim_json, gt)
+    res.counts = {"images": n, "walls": len(gt["walls"]), "windows": len(gt["windows"]),
+                  "doors": len(gt["doors"])}
+    res.camera_arg = f"{K.fx:g},{K.fy:g},{K.cx:g},{K.cy:g}"
+    res.door_height_m = round(building.door_height_m, 6)
+    write_json(res.scene_json, {
+        "kind": kind, "seed": int(seed), "width": width, "height": height, "intrinsics": K.to_dict(),
+        "camera_arg": res.camera_arg, "door_height_m": res.door_height_m, "counts": res.counts,
+        "mask_format": mask_format, "interior": building.interior,
+        "labels": {str(k): v for k, v in L.CLASS_NAMES.items()},
+        "ground_label": L.FLOOR if not building.interior else None, **building.info})
+    if progress is not None:
+        progress.end_stage(f"{n} frames")
+    return res
