@@ -47,7 +47,7 @@ IMPLEMENTED_KEYWORDS = frozenset([
     "maxLength",
 ])
 #: Keywords that carry no assertion; read and ignored.
-ANNOTATION_KEYWORDS = frozenset(["$schema", "$id", "title", "description"])
+ANNOTATION_KEYWORDS = frozenset(["$schema", "$id", "$comment", "title", "description"])
 
 #: Shortest wall face line, metres; below it start and end count as the same point.
 MIN_WALL_LENGTH_M = 1e-6
