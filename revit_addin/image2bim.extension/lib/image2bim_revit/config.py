@@ -1,0 +1,87 @@
+# -*- coding: utf-8 -*-
+"""Options of the import plan: tolerances (metres, degrees) and what was chosen in Revit.
+
+A plain class rather than a dataclass so that it runs on IronPython 2.7. Every tolerance from the
+paper (section 3.3.1) is a named default here.
+"""
+from __future__ import division, print_function, unicode_literals
+
+#: ``keep`` values of ``PlanOptions``: which of two duplicate walls survives.
+KEEP_RULES = ("longer", "confidence")
+
+
+class PlanOptions(object):
+    """What ``plan.build_plan`` needs besides the bim.json document.
+
+    duplicate_tolerance_m : float
+        Two walls are duplicates when both pairs of endpoints (also with start and end swapped) are
+        within this distance, metres (paper: 0.1).
+    duplicate_angle_deg : float
+        ... and their directions are within this angle, degrees, either way round (paper: 5).
+    keep : str
+        Which duplicate survives: ``"longer"`` (length first, confidence breaks a tie) or
+        ``"confidence"`` (confidence first, length breaks a tie); a full tie keeps the one first in
+        the file. The paper does not say; longer is the default because a longer face line carries
+        more of the measured wall.
+    host_tolerance_m : float
+        An opening whose centre is farther than this from its host wall's face line (2D, metres) is
+        reported in ``skipped``, not placed. Not in the paper (it always places); 0.5 m leaves room
+        for the recess depth of a deep window.
+    type_tolerance_m : float
+        A loaded family type is used when its width and height are each within this of the
+        opening's, metres; otherwise a new type of the measured size is made (not in the paper,
+        which picks predefined types).
+    wall_thickness_m : float
+        Thickness of the chosen Revit wall type, metres: the location line (centreline) is offset by
+        half of it from the measured face, away from ``normal``.
+    level_elevation_m : float
+        Elevation of the chosen Revit level, metres, same vertical datum as bim.json's z.
+    wall_type_name : str or None
+        Name of the chosen wall type, recorded in the plan.
+    door_types, window_types : list of dict
+        Types of the chosen door and window families: ``{"name", "width", "height"}`` in metres.
+    """
+
+    def __init__(self, duplicate_tolerance_m=0.1, duplicate_angle_deg=5.0, keep="longer",
+                 host_tolerance_m=0.5, type_tolerance_m=0.05, wall_thickness_m=0.2,
+                 level_elevation_m=0.0, wall_type_name=None, door_types=None, window_types=None):
+        if keep not in KEEP_RULES:
+            raise ValueError("keep must be one of %s, not %r" % (", ".join(KEEP_RULES), keep))
+        for name, value in (("duplicate_tolerance_m", duplicate_tolerance_m),
+                            ("host_tolerance_m", host_tolerance_m),
+                            ("type_tolerance_m", type_tolerance_m)):
+            if not value > 0:
+                raise ValueError("%s must be > 0, not %r" % (name, value))
+        if not 0 <= duplicate_angle_deg < 90:
+            raise ValueError("duplicate_angle_deg must be in [0, 90), not %r" % (duplicate_angle_deg,))
+        if not wall_thickness_m >= 0:
+            raise ValueError("wall_thickness_m must be >= 0, not %r" % (wall_thickness_m,))
+        self.duplicate_tolerance_m = float(duplicate_tolerance_m)
+        self.duplicate_angle_deg = float(duplicate_angle_deg)
+        self.keep = keep
+        self.host_tolerance_m = float(host_tolerance_m)
+        self.type_tolerance_m = float(type_tolerance_m)
+        self.wall_thickness_m = float(wall_thickness_m)
+        self.level_elevation_m = float(level_elevation_m)
+        self.wall_type_name = wall_type_name
+        self.door_types = list(door_types or [])
+        self.window_types = list(window_types or [])
+
+    def to_dict(self):
+        """The options as plain data, recorded in the plan (types by name and size only)."""
+        return {
+            "duplicate_tolerance_m": self.duplicate_tolerance_m,
+            "duplicate_angle_deg": self.duplicate_angle_deg,
+            "keep": self.keep,
+            "host_tolerance_m": self.host_tolerance_m,
+            "type_tolerance_m": self.type_tolerance_m,
+            "wall_thickness_m": self.wall_thickness_m,
+            "level_elevation_m": self.level_elevation_m,
+            "wall_type_name": self.wall_type_name,
+            "door_types": [_type_summary(t) for t in self.door_types],
+            "window_types": [_type_summary(t) for t in self.window_types],
+        }
+
+
+def _type_summary(family_type):
+    return {"name": family_type["name"], "width": family_type["width"], "height": family_type["height"]}

@@ -1,0 +1,30 @@
+# -*- coding: utf-8 -*-
+"""Shared by the add-in tests (CPython 3 and Python 2.7 with pytest 4.6).
+
+Puts the extension's ``lib`` on sys.path (pyRevit does the same in Revit) and this folder, which
+holds ``fake_revit``, the stand-in Revit API that the writer tests install into sys.modules.
+"""
+from __future__ import division, print_function, unicode_literals
+
+import os
+import sys
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(os.path.dirname(HERE))
+LIB = os.path.join(REPO, "revit_addin", "image2bim.extension", "lib")
+for _path in (LIB, HERE):
+    if _path not in sys.path:
+        sys.path.insert(0, _path)
+
+
+@pytest.fixture
+def fake_revit():
+    """The fake ``Autodesk.Revit.DB`` installed in sys.modules for one test, removed after."""
+    import fake_revit as fake
+    fake.install()
+    try:
+        yield fake
+    finally:
+        fake.uninstall()
