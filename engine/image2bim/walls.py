@@ -1,0 +1,388 @@
+"""Stage "walls": wall faces from the wall-labelled points (paper, sections 3.2.2-3.2.3).
+
+``extract_walls(ws, options)`` reads ``ws.cloud`` through the orient stage's alignment (world
+frame, metres, z up) and the camera poses, and writes ``ws.walls_json``::
+
+    {"frame": "world", "units": "m", "walls": [{"id": "w0", "start": [x, y], "end": [x, y],
+      "normal": [nx, ny], "base_z": z, "height": h, "confidence": 0..1, "inlier_count": n,
+      "plane": [a, b, c, d]}, ...]}
+
+``start``/``end`` are the ends of the measured face line, ``normal`` (unit, plan) points from the
+face toward the cameras that saw it and is on the left of start -> end (an interior room's walls
+run counter-clockwise), ``plane`` is ``a x + b y + c z + d = 0`` with (a, b, c) that normal.
+
+Steps, with the paper's parameters as the defaults in ``WallOptions``:
+
+1. wall points (label 1): statistical outlier removal (20 neighbours, ratio 3.0), then voxel
+   down-sampling (0.01 m), both open3d;
+2. repeated RANSAC planes (open3d ``segment_plane``, 0.3 m, 1000 iterations) until ``max_walls``
+   tries or fewer than 100 points remain; planes more than ``max_normal_z`` off vertical are not
+   walls. The 0.3 m band is far too coarse for a face measured to a centimetre, so each plane is
+   refitted as a vertical face by least squares on bands that shrink to ``face_distance_m``;
+   only the points within that band belong to the wall (so the ends of the walls across a corner
+   are not eaten by the 0.3 m band);
+3. a face's points are split along the line where they leave a gap wider than ``max_gap_m``, so
+   collinear walls become separate walls; each piece is refitted;
+4. near-duplicate faces (within ``merge_angle_deg`` and ``merge_distance_m``, overlapping) are
+   merged, as the paper's Revit step does (0.1 m, 5 degrees);
+5. per wall: the face line's ends are the extreme projections of its points on the line (the
+   paper's PCA line; ``end_percentile`` for robust ends), base and height from its points' z
+   (``height_percentile``), the normal toward the cameras whose view holds the wall, confidence =
+   inlier support x mean label confidence;
+6. the plan is tidied: a wall end within ``corner_snap_m`` of the intersection with a
+   non-parallel neighbour moves to that intersection, because sparse points thin out at corners
+   and the footprint must close.
+
+Ids ``w0, w1, ...`` go counter-clockwise around the middle of the walls, starting at -x.
+``load_walls(ws)`` reads the file back as ``Wall`` objects.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .atomic import write_json
+from .errors import InputError, StageError
+from .geometry.camera import View, project
+from .labels import WALL
+from .options import WallOptions
+from .progress import Progress
+from .stages import file_signature, is_fresh, options_dict, record_stage
+from .workspace import Workspace
+
+STAGE = "walls"
+
+
+@dataclass(frozen=True)
+class Wall:
+    """One measured wall face, world frame, metres, z up (see the module docstring)."""
+
+    id: str
+    start: tuple[float, float]
+    end: tuple[float, float]
+    normal: tuple[float, float]
+    base_z: float
+    height: float
+    confidence: float
+    inlier_count: int
+    plane: tuple[float, float, float, float]
+
+    @property
+    def length(self) -> float:
+        return float(math.dist(self.start, self.end))
+
+    def to_dict(self) -> dict:
+        return {"id": self.id, "start": [float(v) for v in self.start], "end": [float(v) for v in self.end],
+                "normal": [float(v) for v in self.normal], "base_z": float(self.base_z),
+                "height": float(self.height), "confidence": float(self.confidence),
+                "inlier_count": int(self.inlier_count), "plane": [float(v) for v in self.plane]}
+
+    @staticmethod
+    def from_dict(d: dict) -> "Wall":
+        return Wall(str(d["id"]), tuple(float(v) for v in d["start"][:2]), tuple(float(v) for v in d["end"][:2]),
+                    tuple(float(v) for v in d["normal"][:2]), float(d["base_z"]), float(d["height"]),
+                    float(d["confidence"]), int(d.get("inlier_count", 0)),
+                    tuple(float(v) for v in d.get("plane", [d["normal"][0], d["normal"][1], 0.0, 0.0])))
+
+
+@dataclass
+class WallsResult:
+    walls: list[Wall]
+    skipped: bool = False
+    counts: dict | None = None
+
+
+@dataclass
+class _Face:
+    """Working state of one face: plan normal n (2,), offset rho (n . xy = rho), its points."""
+
+    n: np.ndarray
+    rho: float
+    points: np.ndarray
+    conf: np.ndarray
+
+    @property
+    def u(self) -> np.ndarray:
+        return np.array([self.n[1], -self.n[0]])  # the normal is on the left of u
+
+    def extent(self, pct: float = 0.0) -> tuple[float, float]:
+        s = self.points[:, :2] @ self.u
+        if pct > 0:
+            lo, hi = np.percentile(s, [pct, 100.0 - pct])
+            return float(lo), float(hi)
+        return float(s.min()), float(s.max())
+
+
+def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
+                  progress: Progress | None = None) -> WallsResult:
+    """Find the wall faces in the labelled cloud and write ``ws.walls_json``."""
+    from .orient import world_cloud, world_views
+
+    progress = progress or Progress()
+    for path in (ws.cloud, ws.alignment_json):
+        if not path.exists():
+            raise StageError(STAGE, f"missing {path}; the cloud and orient stages must run first")
+    inputs = [ws.cloud, ws.alignment_json] + ([ws.poses_json] if ws.poses_json.exists() else [])
+    fingerprint = {"options": options_dict(options), "inputs": [file_signature(p) for p in inputs],
+                   "versions": _versions()}
+    if is_fresh(ws, STAGE, fingerprint, [ws.walls_json]):
+        return WallsResult(load_walls(ws), skipped=True)
+
+    t0 = time.perf_counter()
+    cloud = world_cloud(ws)
+    views = world_views(ws) if ws.poses_json.exists() else []
+    wall = cloud.subset(cloud.labels == WALL)
+    if len(wall) < options.min_points:
+        raise StageError(STAGE, f"no wall found; {ws.cloud} has {len(wall)} wall-labelled points "
+                         f"(need at least {options.min_points})")
+    progress.update(0.02, message="filter")
+    pts, conf = _clean(wall.points, wall.confidence.astype(float), options)
+    faces = _ransac_faces(pts, conf, options, progress)
+    pieces = [p for f in faces for p in _split(f, options)]
+    pieces = _merge_duplicates(pieces, options)
+    if not pieces:
+        raise StageError(STAGE, f"no wall found; no vertical plane with at least {options.min_points} "
+                         f"points among the {len(pts)} wall points of {ws.cloud}")
+    progress.update(0.9, message="tidy")
+    walls = _close_corners([_to_wall(f, views, pts, options) for f in pieces], options)
+    walls = _ordered(walls)
+    write_json(ws.walls_json, {"frame": "world", "units": "m", "walls": [w.to_dict() for w in walls]})
+    counts = {"wall_points": int(len(wall)), "filtered_points": int(len(pts)), "planes": len(faces),
+              "walls": len(walls)}
+    record_stage(ws, STAGE, fingerprint, [ws.walls_json], time.perf_counter() - t0, counts)
+    progress.update(1.0, message=f"{len(walls)} walls")
+    return WallsResult(walls, skipped=False, counts=counts)
+
+
+def load_walls(ws: Workspace) -> list[Wall]:
+    """The walls the walls stage wrote; InputError naming the file when it is missing or bad."""
+    path = ws.walls_json
+    if not path.exists():
+        raise InputError(f"{path}: no walls; the walls stage must run first")
+    try:
+        return [Wall.from_dict(d) for d in json.loads(path.read_text(encoding="utf-8"))["walls"]]
+    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
+        raise InputError(f"{path}: not a valid wall list ({exc})") from exc
+
+
+def _versions() -> dict:
+    import open3d
+
+    return {"numpy": np.__version__, "open3d": open3d.__version__}
+
+
+def _clean(points: np.ndarray, conf: np.ndarray, options: WallOptions) -> tuple[np.ndarray, np.ndarray]:
+    """Statistical outlier removal then voxel down-sampling; the confidence rides in the colour."""
+    import open3d as o3d
+
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
+    pcd.colors = o3d.utility.Vector3dVector(np.column_stack([conf, conf, conf]))
+    if len(points) > options.outlier_neighbors:
+        pcd, _ = pcd.remove_statistical_outlier(options.outlier_neighbors, options.outlier_std_ratio)
+    if options.voxel_size_m > 0:
+        pcd = pcd.voxel_down_sample(options.voxel_size_m)
+    return np.asarray(pcd.points).copy(), np.asarray(pcd.colors)[:, 0].copy()
+
+
+def _fit_line(xy: np.ndarray, n: np.ndarray, rho: float, bands) -> tuple[np.ndarray, float, np.ndarray]:
+    """Total least squares line n . xy = rho on the points within each band in turn (metres)."""
+    mask = np.ones(len(xy), bool)
+    for band in bands:
+        near = np.abs(xy @ n - rho) <= band
+        if near.sum() < 3:
+            break
+        mask = near
+        c = xy[mask].mean(axis=0)
+        _, _, vt = np.linalg.svd(xy[mask] - c, full_matrices=False)
+        new = vt[1] if vt[1] @ n >= 0 else -vt[1]
+        n, rho = new, float(new @ c)
+    return n, rho, np.abs(xy @ n - rho) <= bands[-1]
+
+
+def _ransac_faces(pts, conf, options: WallOptions, progress: Progress) -> list[_Face]:
+    import open3d as o3d
+
+    o3d.utility.random.seed(options.seed)
+    remaining = np.arange(len(pts))
+    faces: list[_Face] = []
+    bands = [options.ransac_distance_m, options.ransac_distance_m / 3.0, options.face_distance_m,
+             options.face_distance_m, options.face_distance_m]
+    for attempt in range(options.max_walls):
+        if len(remaining) < options.min_points:
+            break
+        progress.update(0.05 + 0.8 * (1.0 - len(remaining) / len(pts)),
+                        message=f"plane {attempt + 1}, {len(remaining)} points left")
+        pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts[remaining]))
+        model, inliers = pcd.segment_plane(options.ransac_distance_m, 3, options.ransac_iterations)
+        inliers = np.asarray(inliers, dtype=int)
+        if len(inliers) < options.min_points:
+            break
+        a, b, c, d = (float(v) for v in model)
+        norm3 = math.sqrt(a * a + b * b + c * c)
+        horiz = math.hypot(a, b)
+        if abs(c) / norm3 > options.max_normal_z or horiz == 0:
+            remaining = np.delete(remaining, inliers)
+            continue
+        zm = float(pts[remaining[inliers], 2].mean())
+        n0 = np.array([a, b]) / horiz
+        rho0 = -(d + c * zm) / horiz
+        n, rho, near = _fit_line(pts[remaining, :2], n0, rho0, bands)
+        if near.sum() < options.min_points:
+            remaining = np.delete(remaining, inliers)
+            continue
+        idx = remaining[near]
+        faces.append(_Face(n, rho, pts[idx], conf[idx]))
+        remaining = remaining[~near]
+    return faces
+
+
+def _split(face: _Face, options: WallOptions) -> list[_Face]:
+    """Pieces of a face separated by gaps wider than ``max_gap_m`` along the line, each refitted."""
+    s = face.points[:, :2] @ face.u
+    order = np.argsort(s)
+    breaks = np.nonzero(np.diff(s[order]) > options.max_gap_m)[0] + 1
+    out = []
+    for part in np.split(order, breaks):
+        if len(part) < options.min_wall_points or np.ptp(s[part]) < options.min_wall_length_m:
+            continue
+        p = face.points[part]
+        n, rho, _ = _fit_line(p[:, :2], face.n, face.rho, [options.face_distance_m])
+        out.append(_Face(n, rho, p, face.conf[part]))
+    return out
+
+
+def _merge_duplicates(faces: list[_Face], options: WallOptions) -> list[_Face]:
+    """Merge faces that are nearly the same plane and overlap or touch along it."""
+    cos_tol = math.cos(math.radians(options.merge_angle_deg))
+    faces = sorted(faces, key=lambda f: -len(f.points))
+    merged = True
+    while merged:
+        merged = False
+        for i in range(len(faces)):
+            for j in range(i + 1, len(faces)):
+                a, b = faces[i], faces[j]
+                if abs(a.n @ b.n) < cos_tol:
+                    continue
+                mid_b = b.points[:, :2].mean(axis=0)
+                mid_a = a.points[:, :2].mean(axis=0)
+                if abs(mid_b @ a.n - a.rho) > options.merge_distance_m or \
+                        abs(mid_a @ b.n - b.rho) > options.merge_distance_m:
+                    continue
+                lo_a, hi_a = a.extent()
+                sb = b.points[:, :2] @ a.u
+                if sb.min() > hi_a + options.max_gap_m or sb.max() < lo_a - options.max_gap_m:
+                    continue
+                p = np.concatenate([a.points, b.points])
+                c = np.concatenate([a.conf, b.conf])
+                n, rho, _ = _fit_line(p[:, :2], a.n, a.rho,
+                                      [options.merge_distance_m, options.face_distance_m])
+                faces[i] = _Face(n, rho, p, c)
+                del faces[j]
+                merged = True
+                break
+            if merged:
+                break
+    return faces
+
+
+def _to_wall(face: _Face, views: list[View], all_pts: np.ndarray, options: WallOptions) -> Wall:
+    lo, hi = face.extent(options.end_percentile)
+    z = face.points[:, 2]
+    if options.height_percentile > 0:
+        zlo, zhi = np.percentile(z, [options.height_percentile, 100.0 - options.height_percentile])
+    else:
+        zlo, zhi = float(z.min()), float(z.max())
+    sign = _camera_side(face, lo, hi, 0.5 * (zlo + zhi), views, all_pts)
+    face = _Face(face.n * sign, face.rho * sign, face.points, face.conf)
+    n = face.n
+    lo, hi = face.extent(options.end_percentile)
+    foot = face.n * face.rho
+    start, end = foot + lo * face.u, foot + hi * face.u
+    support = min(1.0, len(face.points) / options.full_support_points)
+    confidence = float(np.clip(support * float(np.mean(face.conf)), 0.0, 1.0))
+    return Wall("", (float(start[0]), float(start[1])), (float(end[0]), float(end[1])),
+                (float(n[0]), float(n[1])), float(zlo), float(max(zhi - zlo, 1e-3)), confidence,
+                int(len(face.points)), (float(n[0]), float(n[1]), 0.0, -float(face.rho)))
+
+
+def _camera_side(face: _Face, lo: float, hi: float, zmid: float, views: list[View], all_pts) -> float:
+    """+1 or -1: the sign that makes the face normal point toward the cameras that saw the face."""
+    foot = face.n * face.rho
+    samples = np.array([[*(foot + s * face.u), zmid] for s in np.linspace(lo, hi, 7)[1:-1]])
+    total, fallback = 0.0, 0.0
+    for v in views:
+        uv, depth = project(samples, v.intrinsics, v.pose)
+        k = v.intrinsics
+        seen = (depth > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < k.width) & (uv[:, 1] >= 0) & (uv[:, 1] < k.height)
+        side = (v.pose.center[:2] - samples[:, :2]) @ face.n
+        total += float(side[seen].sum())
+        fallback += float(side.sum())
+    if total == 0.0:
+        total = fallback
+    if total == 0.0:
+        # No cameras: assume an interior, the cameras being near the middle of all wall points.
+        total = float((all_pts[:, :2].mean(axis=0) - samples[:, :2].mean(axis=0)) @ face.n)
+    return 1.0 if total >= 0 else -1.0
+
+
+def _replace_end(w: Wall, which: str, p) -> Wall:
+    start, end = (tuple(p), w.end) if which == "start" else (w.start, tuple(p))
+    return Wall(w.id, (float(start[0]), float(start[1])), (float(end[0]), float(end[1])), w.normal,
+                w.base_z, w.height, w.confidence, w.inlier_count, w.plane)
+
+
+def _close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
+    """Move each wall end within ``corner_snap_m`` of a non-parallel neighbour's line onto it."""
+    sin_min = math.sin(math.radians(options.snap_min_angle_deg))
+    new = list(walls)
+    for i, w in enumerate(walls):
+        a0, a1 = np.array(w.start), np.array(w.end)
+        da = (a1 - a0) / np.linalg.norm(a1 - a0)
+        for which, p in (("start", a0), ("end", a1)):
+            best, best_d = None, options.corner_snap_m
+            for j, o in enumerate(walls):
+                if j == i:
+                    continue
+                b0, b1 = np.array(o.start), np.array(o.end)
+                db = (b1 - b0) / np.linalg.norm(b1 - b0)
+                cross = da[0] * db[1] - da[1] * db[0]
+                if abs(cross) < sin_min:
+                    continue
+                # a0 + t da = b0 + r db
+                rel = b0 - a0
+                t = (rel[0] * db[1] - rel[1] * db[0]) / cross
+                x = a0 + t * da
+                dist_end = float(np.linalg.norm(x - p))
+                r = float(np.clip((x - b0) @ db, 0.0, np.linalg.norm(b1 - b0)))
+                dist_other = float(np.linalg.norm(b0 + r * db - x))
+                if dist_end <= best_d and dist_other <= options.corner_snap_m:
+                    best, best_d = x, dist_end
+            if best is not None:
+                cand = _replace_end(new[i], which, best)
+                d_new = np.array(cand.end) - np.array(cand.start)
+                if d_new @ da >= options.min_wall_length_m:
+                    new[i] = cand
+    return new
+
+
+def _ordered(walls: list[Wall]) -> list[Wall]:
+    """Counter-clockwise around the length-weighted middle, from -x; ids w0, w1, ..."""
+    mids = np.array([[(w.start[0] + w.end[0]) / 2, (w.start[1] + w.end[1]) / 2] for w in walls])
+    lengths = np.array([w.length for w in walls])
+    centre = (mids * lengths[:, None]).sum(axis=0) / lengths.sum()
+    ang = np.arctan2(mids[:, 1] - centre[1], mids[:, 0] - centre[0])
+    order = sorted(range(len(walls)), key=lambda i: (round(float(ang[i]), 9), -lengths[i]))
+    out = []
+    for k, i in enumerate(order):
+        w = walls[i]
+        out.append(Wall(f"w{k}", w.start, w.end, w.normal, w.base_z, w.height, w.confidence,
+                        w.inlier_count, w.plane))
+    return out
+
+
+__all__ = ["Wall", "WallsResult", "extract_walls", "load_walls"]

@@ -1,0 +1,152 @@
+"""Stage "orient": z up, plan axes along the walls, floor at z = 0 and metres, from an arbitrary frame."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from _room_scenes import BOX, box_room, make_scene
+from image2bim.cloud_io import read_cloud
+from image2bim.errors import InputError, StageError
+from image2bim.geometry.camera import project
+from image2bim.orient import load_alignment, orient_and_scale, world_cloud, world_views
+from image2bim.labels import FLOOR
+from image2bim.options import OrientOptions
+from image2bim.stages import read_record
+from image2bim.workspace import Workspace
+
+
+def _angle_deg(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return math.degrees(math.acos(np.clip(abs(a @ b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1)))
+
+
+@pytest.fixture(scope="module")
+def box():
+    return box_room(doors=[(0, 1.0, 0.9), (2, 3.0, 0.9), (1, 2.5, 0.9)], seed=3)
+
+
+def test_up_plan_axes_and_floor_are_recovered_from_an_arbitrary_frame(box, tmp_path):
+    ws = box.write(Workspace(tmp_path).create())
+    res = orient_and_scale(ws, OrientOptions(scale=1.0 / box.a))
+    a = res.alignment
+    assert not res.skipped
+    assert _angle_deg(a.up_sfm, box.Q @ [0, 0, 1]) < 1.0
+    assert a.up_sfm @ (box.Q @ [0, 0, 1]) > 0  # the sign too: up, not down
+    # True wall directions, carried into the estimated world frame, run along x or y.
+    m = a.world_from_sfm
+    for s, e, _ in box.segments:
+        d = box.a * box.Q @ np.array([*(e - s), 0.0]) @ m[:3, :3].T
+        folded = math.degrees(math.atan2(d[1], d[0])) % 90.0
+        assert min(folded, 90.0 - folded) < 1.0
+    cloud = world_cloud(ws)
+    assert abs(np.median(cloud.points[cloud.labels == FLOOR, 2])) < 0.01
+    walls_xy = box.world_points[:, :2]
+    assert np.ptp(cloud.points[:, 0]) == pytest.approx(np.ptp(walls_xy @ _plan_rotation(box, m)[:, 0]), rel=0.02)
+    assert a.scale_method == "given" and a.scale_factor == pytest.approx(1.0 / box.a)
+    assert a.relative_uncertainty == 0.0
+    doc = json.loads(ws.alignment_json.read_text())
+    assert set(doc) == {"world_from_sfm", "up_sfm", "scale", "door_heights_sfm"}
+    assert doc["scale"] == {"method": "given", "factor": pytest.approx(1 / box.a), "relative_uncertainty": 0.0}
+
+
+def _plan_rotation(box, m):
+    """(2, 2) matrix such that true plan xy @ it gives estimated plan xy (up to a shift)."""
+    full = box.a * m[:3, :3] @ box.Q
+    return full[:2, :2].T
+
+
+def test_door_height_gives_metres_within_2_percent(box, tmp_path):
+    ws = box.write(Workspace(tmp_path).create())
+    a = orient_and_scale(ws, OrientOptions(door_height_m=box.door_height)).alignment
+    assert a.scale_method == "door_height"
+    assert a.scale_factor * box.a == pytest.approx(1.0, abs=0.02)
+    assert len(a.door_heights_sfm) == 3
+    assert np.allclose(np.array(a.door_heights_sfm) / box.a, box.door_height, rtol=0.03)
+    assert 0.0 < a.relative_uncertainty < 0.03
+    # The metric cloud: the floor-to-ceiling height of the walls is the true 2.6 m.
+    cloud = world_cloud(ws)
+    wall_z = cloud.points[cloud.labels == 1, 2]
+    assert np.percentile(wall_z, 99) == pytest.approx(2.6 * 0.99, abs=0.06)
+
+
+def test_a_stray_door_group_does_not_move_the_scale(tmp_path):
+    # Two real doors and a window-sized patch mislabelled as door (0.6 m tall): it is dropped.
+    sc = box_room(doors=[(0, 1.0, 0.9), (2, 3.0, 0.9)], seed=5)
+    rng = np.random.default_rng(9)
+    patch = np.column_stack([rng.uniform(2.0, 2.8, 150), np.full(150, 4.32), rng.uniform(1.0, 1.6, 150)])
+    from image2bim.cloud_io import LabelledCloud
+
+    c = sc.cloud
+    sc.cloud = LabelledCloud(np.concatenate([c.points, sc.sfm_from_world(patch)]),
+                             np.concatenate([c.colors, np.zeros((150, 3), np.uint8)]),
+                             np.concatenate([c.labels, np.full(150, 3, np.uint8)]),
+                             np.concatenate([c.confidence, np.ones(150, np.float32)]))
+    ws = sc.write(Workspace(tmp_path).create())
+    a = orient_and_scale(ws, OrientOptions(door_height_m=sc.door_height)).alignment
+    assert len(a.door_heights_sfm) == 2
+    assert a.scale_factor * sc.a == pytest.approx(1.0, abs=0.02)
+
+
+def test_world_views_project_world_points_to_the_same_pixels(box, tmp_path):
+    ws = box.write(Workspace(tmp_path).create())
+    orient_and_scale(ws, OrientOptions(door_height_m=box.door_height))
+    sfm_pts = read_cloud(ws.cloud).points[:500]  # float32 on disk, as world_cloud reads it
+    world_pts = world_cloud(ws).points[:500]
+    for v_sfm, v_world in zip(box.views, world_views(ws)):
+        uv_s, z_s = project(sfm_pts, v_sfm.intrinsics, v_sfm.pose)
+        uv_w, z_w = project(world_pts, v_world.intrinsics, v_world.pose)
+        front = z_s > 1e-3
+        assert np.allclose(uv_s[front], uv_w[front], atol=1e-6, rtol=1e-9)
+        # Depth along the optical axis is now metric.
+        assert np.allclose(z_w, z_s * load_alignment(ws).scale_factor, rtol=1e-6, atol=1e-6)
+    # Camera centres land where they truly were (up to the plan motion), at eye height above the floor.
+    heights = [v.pose.center[2] for v in world_views(ws)]
+    true_heights = [v.pose.center[2] for v in box.world_views]
+    assert np.allclose(heights, true_heights, atol=0.05)
+
+
+def test_one_facade_without_floor_takes_up_from_the_upright_cameras(tmp_path):
+    # All wall normals face one way: walls alone cannot tell up from the along-wall direction.
+    seg = [((0.0, 0.0), (12.0, 0.0), (0.0, -1.0))]
+    spots = [(x, -6.0) for x in np.linspace(1.0, 11.0, 10)]
+    sc = make_scene(seg, height=6.0, density=60, camera_spots=spots, seed=2, roll_deg=1.0)
+    ws = sc.write(Workspace(tmp_path).create())
+    a = orient_and_scale(ws).alignment
+    assert _angle_deg(a.up_sfm, sc.Q @ [0, 0, 1]) < 1.0
+    assert a.up_sfm @ (sc.Q @ [0, 0, 1]) > 0
+    assert a.scale_method == "unscaled" and a.scale_factor == 1.0 and a.relative_uncertainty == 1.0
+
+
+def test_no_door_with_a_door_height_is_a_stage_error_naming_the_cloud(tmp_path):
+    sc = box_room(doors=[], seed=4)
+    ws = sc.write(Workspace(tmp_path).create())
+    with pytest.raises(StageError, match=r"orient: no door found in .*cloud\.ply"):
+        orient_and_scale(ws, OrientOptions(door_height_m=2.1))
+    assert not ws.alignment_json.exists()
+
+
+def test_bad_options_and_missing_cloud(tmp_path):
+    ws = Workspace(tmp_path).create()
+    with pytest.raises(InputError, match="not both"):
+        orient_and_scale(ws, OrientOptions(scale=1.0, door_height_m=2.0))
+    with pytest.raises(InputError, match="scale must be a positive"):
+        orient_and_scale(ws, OrientOptions(scale=-2.0))
+    with pytest.raises(StageError, match="no labelled point cloud"):
+        orient_and_scale(ws)
+    with pytest.raises(InputError, match="alignment.json"):
+        load_alignment(ws)
+
+
+def test_second_run_is_skipped_and_a_changed_option_reruns(box, tmp_path):
+    ws = box.write(Workspace(tmp_path).create())
+    first = orient_and_scale(ws, OrientOptions(door_height_m=2.1))
+    mtime = ws.alignment_json.stat().st_mtime_ns
+    again = orient_and_scale(ws, OrientOptions(door_height_m=2.1))
+    assert again.skipped and ws.alignment_json.stat().st_mtime_ns == mtime
+    assert np.allclose(again.alignment.world_from_sfm, first.alignment.world_from_sfm)
+    changed = orient_and_scale(ws, OrientOptions(door_height_m=2.0))
+    assert not changed.skipped
+    assert changed.alignment.scale_factor == pytest.approx(first.alignment.scale_factor * 2.0 / 2.1)
+    assert read_record(ws, "orient")["counts"]["doors"] == 3
