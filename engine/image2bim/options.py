@@ -59,6 +59,41 @@ class OrientOptions:
     """Known height of the doors, metres: scale = door_height_m / median measured door height."""
     scale: float | None = None
     """Known metres per reconstruction unit (``--scale``)."""
+    normal_neighbors: int = 20
+    """Points in each local plane fit for the wall/floor normals (a count: the cloud has no scale yet)."""
+    max_surface_variation: float = 0.05
+    """A point's normal is used only where its neighbourhood is flat: smallest eigenvalue / sum at most this."""
+    max_normal_points: int = 50000
+    """Normals are estimated at most at this many points per class (a fixed-seed sample), bounding time."""
+    min_surface_points: int = 50
+    """Fewer flat wall (or floor and ceiling) normals than this: that cue is not used for up."""
+    upright_tolerance_deg: float = 25.0
+    """Refining up, wall normals more than this off horizontal and floor normals more than this off
+    vertical are ignored, degrees."""
+    up_iterations: int = 4
+    """Rounds of the up estimate, each dropping the normals that disagree with the previous one."""
+    degenerate_eigen_gap: float = 0.05
+    """Walls alone fix up only when their normal spread's two smallest eigenvalues differ by this
+    (unit normals); below it (all walls face one way) the cameras' upright axis picks up."""
+    plan_axis_window_deg: float = 7.5
+    """Wall normals within this of the folded (modulo 90) histogram peak refine the plan axes, degrees."""
+    floor_percentile: float = 0.5
+    """Without floor points z = 0 is this percentile of the wall points' heights, percent."""
+    door_cluster_eps_fraction: float = 0.25
+    """Doors are grouped in plan by DBSCAN with radius = this fraction of all door points' vertical
+    extent (p2..p98), since metres are not known yet (0.25 of a 2.1 m door: about 0.5 m)."""
+    door_core_points: int = 5
+    """DBSCAN core size for grouping door points."""
+    door_min_points: int = 15
+    """Door groups with fewer points are not measured."""
+    door_extent_percentile: float = 1.0
+    """A door's height is the spread between this and 100 minus this percentile of its points'
+    heights, divided by (1 - 2p/100), exact for points spread evenly over the door, percent."""
+    door_outlier_ratio: float = 0.2
+    """Doors whose height differs from the median by more than this fraction are not used (a door
+    seen only in part, or two stacked doors grouped together)."""
+    seed: int = 0
+    """Seed of the normal-point sample."""
 
 
 @dataclass(frozen=True)
@@ -79,6 +114,37 @@ class WallOptions:
     """Stop when fewer wall points remain (paper: 100)."""
     max_normal_z: float = 0.2
     """Only near-vertical planes are walls: |normal z| at most this (about 11.5 degrees off vertical)."""
+    face_distance_m: float = 0.05
+    """A wall's points are those within this of its refitted vertical face, metres (not in the paper:
+    its 0.3 m band is far too coarse for a face measured to 1 cm and eats the ends of the walls
+    across each corner; 0.05 m is several times the noise of a sparse SfM cloud)."""
+    max_gap_m: float = 1.0
+    """Points of one plane separated along it by a gap wider than this are separate walls, metres
+    (wider than a sparse cloud's textureless patches; doors and windows leave wall above them)."""
+    min_wall_points: int = 30
+    """Pieces of a plane with fewer points are not walls."""
+    min_wall_length_m: float = 0.3
+    """Pieces of a plane shorter than this along it are not walls, metres."""
+    merge_angle_deg: float = 5.0
+    """Faces within this angle ... (paper's duplicate filter: 5 degrees)."""
+    merge_distance_m: float = 0.1
+    """... and this distance of each other's line, overlapping along it, are one wall, metres
+    (paper's duplicate filter: 0.1)."""
+    end_percentile: float = 0.0
+    """Face line ends at this and 100 minus this percentile of the points along it, percent
+    (paper: 0, the extreme projections)."""
+    height_percentile: float = 0.0
+    """base_z and the top at this and 100 minus this percentile of the points' z, percent
+    (paper: 0, the minimum and maximum z)."""
+    full_support_points: int = 200
+    """A wall with this many points has full support: confidence = min(1, n / this) x mean label confidence."""
+    corner_snap_m: float = 0.4
+    """A wall end this close to the intersection with a non-parallel wall (which itself comes this
+    close to it) moves there, so the footprint closes where sparse points thin out, metres."""
+    snap_min_angle_deg: float = 30.0
+    """Walls meeting at less than this angle are treated as parallel and never snapped, degrees."""
+    seed: int = 0
+    """Seed of open3d's RANSAC, so a run repeats exactly."""
 
 
 @dataclass(frozen=True)
@@ -87,12 +153,19 @@ class OpeningOptions:
     """``dbscan`` (the paper: clusters of window and door points) or ``lift`` (masks lifted onto walls)."""
     window_eps_m: float = 0.32
     """DBSCAN radius for window points, metres (paper: 0.32)."""
-    window_min_points: int = 60
-    """DBSCAN core size for window points (paper: 60)."""
+    window_min_points: int = 10
+    """DBSCAN core size for window points, counting the point itself (paper: 60, for a NeRF cloud of
+    thousands of points per window; a sparse SfM cloud has tens, so 60 would find none)."""
     door_eps_m: float = 0.85
     """DBSCAN radius for door points, metres (paper: 0.85)."""
-    door_min_points: int = 25
-    """DBSCAN core size for door points (paper: 25)."""
+    door_min_points: int = 10
+    """DBSCAN core size for door points, counting the point itself (paper: 25; lower for the same
+    reason as ``window_min_points``)."""
+    dbscan_range_correction: bool = True
+    """``dbscan``: widen each cluster's extent by (n + 1) / (n - 1), the unbiased range of n scattered
+    points, because sparse points stop short of the edges (the paper: plain bounding box)."""
+    min_depth_m: float = 0.02
+    """``dbscan``: a cluster less deep than this behind the wall face is reported without depth, metres."""
     max_host_distance_m: float = 0.5
     """An opening farther than this from every wall plane gets no host and is dropped, metres."""
 
@@ -165,6 +238,21 @@ class EvaluateOptions:
     """... and overlapping it along the wall by this share of the shorter of the two."""
     opening_match_distance_m: float = 0.5
     """Largest centre distance (3D, after the fit) at which a predicted opening matches a true one, metres."""
+    wall_extent_margin_m: float = 0.25
+    """A point is within a wall's extent up to this far past its ends, top and bottom, metres (walls
+    from a sparse cloud end short of the corners)."""
+    min_views: int = 2
+    """``lift``: an opening must be seen in at least this many views (a one-view blob is noise)."""
+    min_component_px: int = 30
+    """``lift``: mask components smaller than this, pixels, are ignored as noise."""
+    group_overlap: float = 0.5
+    """``lift``: rectangles on one wall whose intersection covers this share of the smaller one are
+    the same opening."""
+    group_margin_m: float = 0.1
+    """``lift``: rectangles grow by this before their overlap is measured, metres (slivers seen at a
+    grazing angle land a few centimetres off)."""
+    border_px: int = 1
+    """``lift``: mask pixels this close to the image border, pixels, mark a partial (cut) view."""
 
 
 @dataclass(frozen=True)
