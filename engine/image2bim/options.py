@@ -168,6 +168,21 @@ class OpeningOptions:
     """``dbscan``: a cluster less deep than this behind the wall face is reported without depth, metres."""
     max_host_distance_m: float = 0.5
     """An opening farther than this from every wall plane gets no host and is dropped, metres."""
+    wall_extent_margin_m: float = 0.25
+    """A point is within a wall's extent up to this far past its ends, top and bottom, metres (walls
+    from a sparse cloud end short of the corners)."""
+    min_views: int = 2
+    """``lift``: an opening must be seen in at least this many views (a one-view blob is noise)."""
+    min_component_px: int = 30
+    """``lift``: mask components smaller than this, pixels, are ignored as noise."""
+    group_overlap: float = 0.5
+    """``lift``: rectangles on one wall whose intersection covers this share of the smaller one are
+    the same opening."""
+    group_margin_m: float = 0.1
+    """``lift``: rectangles grow by this before their overlap is measured, metres (slivers seen at a
+    grazing angle land a few centimetres off)."""
+    border_px: int = 1
+    """``lift``: mask pixels this close to the image border, pixels, mark a partial (cut) view."""
 
 
 @dataclass(frozen=True)
@@ -238,21 +253,6 @@ class EvaluateOptions:
     """... and overlapping it along the wall by this share of the shorter of the two."""
     opening_match_distance_m: float = 0.5
     """Largest centre distance (3D, after the fit) at which a predicted opening matches a true one, metres."""
-    wall_extent_margin_m: float = 0.25
-    """A point is within a wall's extent up to this far past its ends, top and bottom, metres (walls
-    from a sparse cloud end short of the corners)."""
-    min_views: int = 2
-    """``lift``: an opening must be seen in at least this many views (a one-view blob is noise)."""
-    min_component_px: int = 30
-    """``lift``: mask components smaller than this, pixels, are ignored as noise."""
-    group_overlap: float = 0.5
-    """``lift``: rectangles on one wall whose intersection covers this share of the smaller one are
-    the same opening."""
-    group_margin_m: float = 0.1
-    """``lift``: rectangles grow by this before their overlap is measured, metres (slivers seen at a
-    grazing angle land a few centimetres off)."""
-    border_px: int = 1
-    """``lift``: mask pixels this close to the image border, pixels, mark a partial (cut) view."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,142 @@
+"""Stage "openings": windows and doors of a synthetic box room, by both methods, with hosts.
+
+The room (tests/box_room.py) has four windows and a door on three walls; its workspace files are in
+an "sfm" frame 0.5 x smaller and rotated off z, so the stage must apply ``world_from_sfm``.
+"""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+import box_room as br
+from image2bim.errors import InputError, StageError
+from image2bim.openings import extract_openings
+from image2bim.options import OpeningOptions
+from image2bim.stages import read_record
+from image2bim.workspace import Workspace
+
+DBSCAN = OpeningOptions(method="dbscan")
+
+
+@pytest.fixture(scope="module")
+def lift_ws(tmp_path_factory):
+    ws = Workspace(tmp_path_factory.mktemp("lift"))
+    br.write_lift_workspace(ws)
+    return ws
+
+
+@pytest.fixture(scope="module")
+def lift_result(lift_ws):
+    return extract_openings(lift_ws)
+
+
+@pytest.fixture(scope="module")
+def dbscan_ws(tmp_path_factory):
+    ws = Workspace(tmp_path_factory.mktemp("dbscan"))
+    br.write_dbscan_workspace(ws)
+    return ws
+
+
+@pytest.fixture(scope="module")
+def dbscan_result(dbscan_ws):
+    return extract_openings(dbscan_ws, DBSCAN)
+
+
+def test_lift_finds_every_opening_on_its_wall_within_5_cm_and_none_false(lift_result):
+    found = lift_result.windows + lift_result.doors
+    pairs, extra = br.match(found, br.OPENINGS, tol=0.05, on_face=True)
+    assert len(pairs) == len(br.OPENINGS) and extra == []
+    for entry, op in pairs:
+        assert entry["id"].startswith("win" if op.kind == "window" else "door")
+        assert np.linalg.norm(np.array(entry["center"]) - op.face_center) < 0.05
+        assert entry["width"] == pytest.approx(op.u1 - op.u0, abs=0.05)
+        assert entry["height"] == pytest.approx(op.z1 - op.z0, abs=0.05)
+        assert "depth" not in entry  # a mask says nothing about the recess: centre on the face
+        assert entry["views"] >= 2 and 0 < entry["confidence"] <= 1
+
+
+def test_lift_partial_views_do_not_shrink_edges(lift_result):
+    """Window 1 on w0 is cut by the image border in 3 of its 5 views; whole views set its edges."""
+    op = br.OPENINGS[1]
+    entry = next(e for e in lift_result.windows if e["host_wall_id"] == "w0" and e["u_range"][0] > 3)
+    assert entry["views"] > entry["full_views"] >= 2
+    assert np.allclose(entry["u_range"], [op.u0, op.u1], atol=0.03)
+    assert np.allclose(entry["z_range"], [op.z0, op.z1], atol=0.03)
+    # The door is seen only cut at the top and bottom from up close, yet its height comes out right.
+    door = lift_result.doors[0]
+    assert door["edges_measured"] == 4
+    assert door["z_range"] == pytest.approx([0.0, 2.1], abs=0.03)
+
+
+def test_lift_drops_a_blob_seen_in_one_view(lift_result):
+    assert [d["reason"] for d in lift_result.dropped] == ["seen in 1 view(s), min_views is 2"]
+    assert lift_result.dropped[0]["kind"] == "window"
+
+
+def test_lift_ids_and_file(lift_ws, lift_result):
+    doc = json.loads(lift_ws.openings_json.read_text())
+    assert doc["method"] == "lift"
+    assert [w["id"] for w in doc["windows"]] == ["win0", "win1", "win2", "win3"]
+    assert [d["id"] for d in doc["doors"]] == ["door0"]
+    assert read_record(lift_ws, "openings")["counts"] == {"windows": 4, "doors": 1, "dropped": 1}
+
+
+def test_second_run_is_skipped_and_a_changed_option_reruns(lift_ws, lift_result):
+    again = extract_openings(lift_ws)
+    assert again.skipped and again.windows == lift_result.windows
+    stricter = extract_openings(lift_ws, OpeningOptions(min_views=6))
+    assert not stricter.skipped
+    assert len(stricter.windows) + len(stricter.doors) < 5  # only the door has 6 views
+
+
+def test_lift_opening_on_a_missing_wall_is_dropped_not_moved(tmp_path):
+    """Without wall w1 in walls.json, its window's rays meet no wall: reported, not put elsewhere."""
+    ws = Workspace(tmp_path)
+    br.write_lift_workspace(ws, skip_walls=("w1",), spurious_blob=False)
+    res = extract_openings(ws)
+    assert len(res.windows) == 3 and len(res.doors) == 1
+    assert all(w["host_wall_id"] != "w1" for w in res.windows)
+    truth = [op for op in br.OPENINGS if op.wall != "w1"]
+    pairs, extra = br.match(res.windows + res.doors, truth, tol=0.05, on_face=True)
+    assert len(pairs) == 4 and extra == []
+    assert any(d["kind"] == "window" and "meets no wall" in d["reason"] for d in res.dropped)
+
+
+def test_dbscan_finds_every_opening_with_depth_and_drops_the_far_cluster(dbscan_result):
+    found = dbscan_result.windows + dbscan_result.doors
+    pairs, extra = br.match(found, br.OPENINGS, tol=0.05)
+    assert len(pairs) == len(br.OPENINGS) and extra == []
+    for entry, op in pairs:
+        assert entry["width"] == pytest.approx(op.u1 - op.u0, abs=0.05)
+        assert entry["height"] == pytest.approx(op.z1 - op.z0, abs=0.05)
+        assert entry["confidence"] == pytest.approx(0.8)
+        if op.depth:  # recessed glass 12 cm behind the face
+            assert entry["depth"] == pytest.approx(op.depth, abs=0.03)
+        else:  # flush door: no depth, centre on the face
+            assert "depth" not in entry
+    assert len(dbscan_result.dropped) == 1
+    far = dbscan_result.dropped[0]
+    assert far["kind"] == "window" and far["points"] == 80 and "2.00 m" in far["reason"]
+
+
+def test_dbscan_paper_core_sizes_find_nothing_in_a_sparse_cloud(dbscan_ws):
+    """Why the defaults differ from the paper: 60 points within 0.32 m is a dense-cloud density."""
+    res = extract_openings(dbscan_ws, OpeningOptions(method="dbscan", window_min_points=60,
+                                                     door_min_points=25))
+    assert res.windows == []
+
+
+def test_missing_inputs_and_bad_masks_are_clear_errors(tmp_path):
+    ws = Workspace(tmp_path).create()
+    with pytest.raises(StageError, match="walls.json does not exist"):
+        extract_openings(ws)
+    br.write_lift_workspace(ws, spurious_blob=False)
+    name = br.world_views()[3].name
+    cv2.imwrite(str(ws.mask_path(name)), np.zeros((100, 100), np.uint8))
+    with pytest.raises(InputError, match=f"{name}.png: mask is 100x100"):
+        extract_openings(ws)
+    with pytest.raises(InputError, match="unknown method"):
+        extract_openings(ws, OpeningOptions(method="hough"))
+    assert not ws.openings_json.exists()
