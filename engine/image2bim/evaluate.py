@@ -11,7 +11,7 @@ How it measures:
    rotation about z and a shift in the plan, never a scale (a scale error must count). Starting
    rotations: the 4 that align the dominant wall directions and the 2 that align the principal axes
    of the walls (plus none); from each, ICP between points sampled along the face lines (paired
-   only where the wall normals agree) refines the motion with 2D Kabsch. The start whose result
+   only where the wall normals agree; point-to-line steps) refines the motion. The start whose result
    has the smallest symmetric wall distance plus opening-centre distance wins (the openings break
    the symmetry of a rectangular room). Heights: the base levels are aligned, the z offset is the
    true median ``base_z`` minus the predicted one.
@@ -59,8 +59,8 @@ class Fit:
     """Plan shift applied after the rotation, metres."""
     z_offset_m: float
     """Added to predicted heights: true median base_z minus predicted median base_z, metres."""
-    wall_distance_m: float
-    """Mean symmetric distance between the fitted face lines' sample points, metres."""
+    wall_distance_m: float | None
+    """Mean symmetric distance between the fitted face lines' sample points, metres (None: no walls)."""
 
     @property
     def rotation(self) -> np.ndarray:
@@ -257,7 +257,7 @@ def fit_plan(pred: _Walls, gt: _Walls, pred_open: dict, gt_open: dict,
     """The rigid plan motion of the prediction onto the truth (module docstring, step 1)."""
     z_offset = float(np.median(gt.base_z) - np.median(pred.base_z)) if len(pred.ids) else 0.0
     if not len(pred.ids) or not len(gt.ids):
-        return Fit(0.0, (0.0, 0.0), z_offset, float("nan"))
+        return Fit(0.0, (0.0, 0.0), z_offset, None)
     ps, pi = plan.sample_segments(pred.starts, pred.ends, options.fit_sample_spacing_m)
     gs, gi = plan.sample_segments(gt.starts, gt.ends, options.fit_sample_spacing_m)
     w = options.fit_normal_weight_m
@@ -278,7 +278,7 @@ def fit_plan(pred: _Walls, gt: _Walls, pred_open: dict, gt_open: dict,
         r0 = plan.rotation_2d(a)
         t0 = gs.mean(axis=0) - r0 @ ps.mean(axis=0)
         r, t, _ = plan.icp_2d(ps, gs, r0, t0, options.fit_iterations, options.fit_max_distance_m,
-                              0.9, pf, gf)
+                              0.9, pf, gf, dst_normals=gt.normals[gi])
         moved = np.hstack([ps @ r.T + t, pf @ r.T])
         target = np.hstack([gs, gf])
         wall_cost = 0.5 * (_nearest(moved, target, cap) + _nearest(target, moved, cap))

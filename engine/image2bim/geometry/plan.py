@@ -47,14 +47,19 @@ def kabsch_2d(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = Non
 
 
 def icp_2d(src, dst, r0, t0, iterations=40, max_distance_m=0.5, keep_fraction=0.9,
-           src_features=None, dst_features=None):
+           src_features=None, dst_features=None, dst_normals=None, point_weight=0.05):
     """Rigid ICP of ``src`` onto ``dst`` (rotation about z and shift; never a scale).
 
-    src, dst : (n, 2) / (m, 2) float, metres. ``src_features`` / ``dst_features`` : optional (n, k)
+    src, dst : (n, 2) / (m, 2) float, metres. ``src_features`` / ``dst_features`` : optional (n, 2)
     extra coordinates used only to pick correspondences (e.g. wall normals times a weight in
-    metres); the source's are rotated with it, so they must be 2D vectors (k = 2).
-    The first half of the iterations keeps the closest ``keep_fraction`` of pairs at any distance
-    (a coarse start may be far off); the second half also drops pairs beyond ``max_distance_m``.
+    metres); the source's are rotated with it. ``dst_normals`` : optional (m, 2) unit normals of the
+    lines ``dst`` was sampled on; with them each step minimises the point-to-line distance (which
+    lets points slide along a wall, so it converges in a few steps) plus ``point_weight`` times the
+    point-to-point one (which keeps a single straight wall from sliding freely); without them it is
+    plain point-to-point with 2D Kabsch.
+    The first half of the iterations keeps the closest ``keep_fraction`` of pairs, or all within 3
+    times the median distance, at any distance (a coarse start may be far off); the second half
+    also drops pairs beyond ``max_distance_m``.
     Returns ``(R, t, mean_distance_m)`` where the distance is in the joint (point + feature) space.
     """
     from scipy.spatial import cKDTree
@@ -64,24 +69,41 @@ def icp_2d(src, dst, r0, t0, iterations=40, max_distance_m=0.5, keep_fraction=0.
     use_f = src_features is not None and dst_features is not None
     tree = cKDTree(np.hstack([dst, dst_features]) if use_f else dst)
     r, t = np.asarray(r0, float), np.asarray(t0, float)
-    dist = np.zeros(1)
-    for it in range(iterations):
+
+    def pairs():
         moved = src @ r.T + t
         query = np.hstack([moved, np.asarray(src_features) @ r.T]) if use_f else moved
         dist, idx = tree.query(query)
-        keep = dist <= np.quantile(dist, keep_fraction)
+        return moved, dist, idx
+
+    for it in range(iterations):
+        moved, dist, idx = pairs()
+        # Trim only real outliers: dropping the far tail of an evenly spread residual (a scale
+        # error) would tip the fit toward one side.
+        keep = dist <= max(np.quantile(dist, keep_fraction), 3.0 * np.median(dist))
         if it >= iterations // 2:
             keep &= dist <= max_distance_m
         if keep.sum() < 3:
             break
-        r_new, t_new = kabsch_2d(src[keep], dst[idx[keep]])
-        done = np.allclose(r_new, r, atol=1e-10) and np.allclose(t_new, t, atol=1e-9)
+        if dst_normals is None:
+            r_new, t_new = kabsch_2d(src[keep], dst[idx[keep]])
+        else:
+            p, q, n = moved[keep], dst[idx[keep]], np.asarray(dst_normals)[idx[keep]]
+            c = p.mean(axis=0)
+            jp = np.stack([-(p - c)[:, 1], (p - c)[:, 0]], axis=1)
+            w = math.sqrt(point_weight)
+            a = np.vstack([np.column_stack([np.sum(jp * n, axis=1), n]),
+                           w * np.column_stack([jp[:, 0], np.ones(len(p)), np.zeros(len(p))]),
+                           w * np.column_stack([jp[:, 1], np.zeros(len(p)), np.ones(len(p))])])
+            b = -np.concatenate([np.sum((p - q) * n, axis=1), w * (p - q)[:, 0], w * (p - q)[:, 1]])
+            step = np.linalg.lstsq(a, b, rcond=None)[0]
+            dr = rotation_2d(step[0])
+            r_new, t_new = dr @ r, dr @ (t - c) + c + step[1:]
+        done = np.allclose(r_new, r, atol=1e-12) and np.allclose(t_new, t, atol=1e-10)
         r, t = r_new, t_new
         if done and it >= iterations // 2:
             break
-    moved = src @ r.T + t
-    query = np.hstack([moved, np.asarray(src_features) @ r.T]) if use_f else moved
-    dist, _ = tree.query(query)
+    _, dist, _ = pairs()
     return r, t, float(dist.mean()) if len(dist) else 0.0
 
 
@@ -112,7 +134,8 @@ def sample_segments(starts: np.ndarray, ends: np.ndarray, spacing_m: float):
     """
     pts, idx = [], []
     for i, (a, b) in enumerate(zip(np.asarray(starts, float), np.asarray(ends, float))):
-        k = max(2, int(math.ceil(np.linalg.norm(b - a) / spacing_m)) + 1)
+        # The tolerance keeps a moved copy of a segment (length 5.000000001) sampled the same way.
+        k = max(2, int(math.ceil(np.linalg.norm(b - a) / spacing_m - 1e-6)) + 1)
         s = np.linspace(0.0, 1.0, k)[:, None]
         pts.append(a + s * (b - a))
         idx.append(np.full(k, i))
