@@ -130,7 +130,7 @@ def make_scene(segments, floor_poly=None, height=2.6, density=120.0, noise=0.01,
         segs = [(np.asarray(s, float), np.asarray(e, float)) for s, e, _ in segments]
         ok = _inside(poly, cand) & (np.array([min(_seg_dist(c, s, e) for s, e in segs) for c in cand]) > 0.8)
         camera_spots = cand[ok][:n_views]
-    wall_world = world[lab == WALL]
+    wall_world = world[lab == WALL] if np.any(lab == WALL) else world
     world_views = []
     for i, spot in enumerate(np.asarray(camera_spots, float)):
         eye = np.array([spot[0], spot[1], rng.uniform(1.4, 1.7)])
