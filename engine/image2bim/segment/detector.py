@@ -53,12 +53,14 @@ class Letterbox:
     def to_input(self, boxes) -> np.ndarray:
         """(n, 4) boxes x1, y1, x2, y2 in image pixels -> detector input pixels."""
         b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-        return b * [self.scale_x, self.scale_y] * 2 + [self.pad_left, self.pad_top] * 2
+        scale = np.array([self.scale_x, self.scale_y] * 2)
+        return b * scale + np.array([self.pad_left, self.pad_top] * 2)
 
     def to_image(self, boxes) -> np.ndarray:
         """(n, 4) boxes in detector input pixels -> image pixels (not clipped)."""
         b = np.asarray(boxes, dtype=np.float64).reshape(-1, 4)
-        return (b - [self.pad_left, self.pad_top] * 2) / ([self.scale_x, self.scale_y] * 2)
+        scale = np.array([self.scale_x, self.scale_y] * 2)
+        return (b - np.array([self.pad_left, self.pad_top] * 2)) / scale
 
 
 def letterbox(image_rgb: np.ndarray, size: int = INPUT_SIZE, pad_value: int = PAD_VALUE):

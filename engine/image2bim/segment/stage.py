@@ -121,7 +121,10 @@ def _frame_done(ws: Workspace, name: str, fingerprint: dict, image_sig: dict) ->
         rec = json.loads(det_path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return False
-    return rec.get("fingerprint") == fingerprint and rec.get("image") == image_sig
+    # The mask's own signature: a mask written since by someone else (``run --masks``) is not ours.
+    mask_sig = json.loads(json.dumps(file_signature(ws.mask_path(name))))
+    return (rec.get("fingerprint") == fingerprint and rec.get("image") == image_sig
+            and rec.get("mask") == mask_sig)
 
 
 def _write_png(path: Path, array: np.ndarray) -> None:
@@ -189,6 +192,7 @@ def segment_frames(ws: Workspace, options, progress: Progress | None = None) -> 
             "frame": name, "width": int(image.shape[1]), "height": int(image.shape[0]),
             "provider": segmenter.provider, "seconds": round(time.perf_counter() - t_frame, 4),
             "detections": dets, "image": image_sig, "fingerprint": fingerprint,
+            "mask": json.loads(json.dumps(file_signature(ws.mask_path(name)))),
         })
         segmented += 1
     progress.update(len(frames), len(frames), f"{segmented} segmented, {resumed} resumed")
