@@ -194,7 +194,7 @@ def rasterize_polygons(polygons: list[np.ndarray], grid: Grid) -> np.ndarray:
     Centre sampling has no bias: the counted area differs from the true one only by the cells
     the outline cuts, with errors of either sign.
     """
-    mask = np.zeros((grid.rows, grid.cols + 1), np.int32)
+    mask = np.zeros((grid.rows, grid.cols + 1), np.int16)  # span starts +1, ends -1
     edges = [(p, np.roll(p, -1, axis=0)) for p in polygons if len(p) >= 3]
     if not edges:
         return np.zeros((grid.rows, grid.cols), bool)
@@ -218,7 +218,7 @@ def rasterize_polygons(polygons: list[np.ndarray], grid: Grid) -> np.ndarray:
         c1 = np.clip(c1, 0, grid.cols)
         np.add.at(mask, (rows, c0), 1)
         np.add.at(mask, (rows, c1), -1)
-    return np.cumsum(mask, axis=1)[:, :grid.cols] > 0
+    return np.cumsum(mask, axis=1, dtype=np.int16)[:, :grid.cols] > 0
 
 
 def overlap_cells(polys_a: list[np.ndarray], polys_b: list[np.ndarray], cell_m: float,
@@ -308,8 +308,7 @@ def _snap_outline(poly, starts, ends, extension_m, snap_m, max_angle_deg):
             continue
         merged.append(ln)
     if len(merged) > 1 and merged[0][2] >= 0 and merged[0][2] == merged[-1][2]:
-        merged[0] = merged[-1][:3] + (merged[-1][3],)
-        merged.pop()
+        merged[0] = merged.pop()  # the last group wraps around into the first
     if len(merged) < 3:
         return poly
     out = []
