@@ -5,8 +5,13 @@ hypothesis-jsonschema generates from the schema, and on broken copies of them.
 """
 
 import copy
+import functools
 import importlib.util
+import json
 import math
+import os
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -225,3 +230,58 @@ def test_semantic_texts_word_for_word():
         ("$.walls[0]", "zero-length wall: start and end are 5e-07 m apart (minimum 1e-06 m)"),
         ("$.walls[2].normal", "normal is not a unit vector: its length is 0 (allowed 1 +/- 0.001)"),
     ]
+
+
+# ---------------------------------------------------------------------------- Python 2.7 add-in
+
+PY27_SCRIPT = r"""
+import io, json, sys
+sys.path.insert(0, sys.argv[1])
+from image2bim_revit import validation
+with io.open(sys.argv[2], encoding="utf-8") as f:
+    docs = json.load(f)
+out = [validation.validate_document(doc) for doc in docs]
+sys.stdout.write(json.dumps(out))
+"""
+
+
+@functools.lru_cache(maxsize=1)
+def python27():
+    """A working Python 2.7 (a pyenv shim may exist and still refuse), or None."""
+    candidates = [os.environ.get("PYTHON27"), "/root/.pyenv/versions/2.7.18/bin/python2.7",
+                  shutil.which("python2.7"), shutil.which("python2")]
+    for exe in filter(None, candidates):
+        try:
+            proc = subprocess.run([exe, "-c", "import sys; print(sys.version_info[:2])"],
+                                  capture_output=True, text=True, timeout=30)
+        except OSError:
+            continue
+        if proc.returncode == 0 and proc.stdout.strip() == "(2, 7)":
+            return exe
+    return None
+
+
+@pytest.mark.skipif(python27() is None, reason="no python2.7 on this machine")
+def test_python_2_7_add_in_reports_exactly_what_python_3_reports(tmp_path):
+    docs = [engine.read_json(EXAMPLES / name) for name in EXAMPLE_NAMES]
+    for rule in sorted(SEMANTIC_BREAKS):
+        doc = GENERATOR.small_room()
+        SEMANTIC_BREAKS[rule](doc)
+        docs.append(doc)
+    odd = GENERATOR.small_room()
+    odd["walls"][0]["caf\u00e9 \U0001F4A9"] = 1
+    odd["windows"][0]["id"] = "\u00e9" * 3
+    odd["doors"][0]["id"] = "\u00e9" * 3
+    odd["source"]["image_count"] = 2 ** 70
+    docs += [odd, None, [], "text", {"walls": [{"start": True}]}]
+    path = tmp_path / "docs.json"
+    path.write_text(json.dumps(docs), encoding="utf-8")
+    lib = REPO / "revit_addin" / "image2bim.extension" / "lib"
+    proc = subprocess.run([python27(), "-c", PY27_SCRIPT, str(lib), str(path)],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    py2 = [[tuple(issue) for issue in issues] for issues in json.loads(proc.stdout)]
+    py3 = [addin.validate_document(doc, SCHEMA) for doc in docs]
+    assert py2 == py3
+    assert py3 == [engine.validate_document(doc) for doc in docs]
+    assert sum(bool(issues) for issues in py3) == len(docs) - 2  # all but the two valid examples
