@@ -280,3 +280,48 @@ def test_evaluate_files_reads_and_validates(tmp_path, room):
     (tmp_path / "bad.json").write_text("{")
     with pytest.raises(InputError, match="bad.json"):
         evaluate_files(tmp_path / "bad.json", ROOM)
+
+
+def noisy(doc, seed, wall_sd=0.02, opening_sd=0.02):
+    """The document as a pipeline might measure it: face line ends off by a few cm, openings too."""
+    rng = np.random.default_rng(seed)
+    d = copy.deepcopy(doc)
+    for w in d["walls"]:
+        s, e = np.asarray(w["start"], float), np.asarray(w["end"], float)
+        u = (e - s) / np.linalg.norm(e - s)
+        # Ends wander along the wall (gaps and overshoots at the corners, up to 5 cm) and across it.
+        w["start"] = list(s + rng.normal(0, wall_sd, 2) + u * rng.uniform(-0.05, 0.05))
+        w["end"] = list(e + rng.normal(0, wall_sd, 2) - u * rng.uniform(-0.05, 0.05))
+    for kind in ("windows", "doors"):
+        for o in d[kind]:
+            o["center"] = list(np.asarray(o["center"]) + rng.normal(0, opening_sd, 3))
+    return d
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_noisy_prediction_in_another_frame_is_fitted_and_scored(room, seed):
+    pred = transformed(noisy(room, seed), 73.0, shift=(10.0, -4.0))
+    r = evaluate(pred, room)
+    assert r.fit.angle_deg == pytest.approx(-73.0, abs=0.5)
+    assert r.area.predicted_closed and r.area.iou > 0.97
+    assert r.perimeter.accuracy_pct > 98.5
+    assert (r.windows.found, r.windows.false, r.doors.found, r.doors.false) == (2, 0, 1, 0)
+    assert r.walls.matched == 4 and r.center_error_max_m < 0.1
+
+
+def test_spurious_short_walls_inside_the_room_change_nothing(room):
+    pred = copy.deepcopy(room)
+    pred["walls"].append({"id": "shelf", "start": [1.0, 1.0], "end": [2.0, 1.5], "normal": [0.447, -0.894],
+                          "base_z": 0.0, "height": 1.0, "confidence": 0.2})
+    r = evaluate(transformed(pred, 37.0, (1.0, 1.0)), room)
+    assert r.area.iou == pytest.approx(1.0, abs=1e-3)
+    assert r.perimeter.error_m == pytest.approx(0.0, abs=1e-6)
+    assert r.walls.matched == 4 and r.walls.predicted == 5
+
+
+def test_a_facade_with_many_windows_is_all_found():
+    facade = json.loads((ROOM.parent / "valid_facade_many_windows.json").read_text())
+    r = evaluate(transformed(facade, 90.0, (50.0, 0.0)), facade)
+    assert r.windows.true >= 100 and r.windows.found == r.windows.true and r.windows.false == 0
+    assert r.area.iou == pytest.approx(1.0, abs=1e-6)
+    assert check_targets(r, "exterior") == []
