@@ -217,8 +217,12 @@ def write_lift_workspace(ws, world_from_sfm=None, skip_walls=(), spurious_blob=T
 
 
 def write_alignment(ws, world_from_sfm):
-    write_json(ws.alignment_json, {"world_from_sfm": np.asarray(world_from_sfm).tolist(),
-                                   "scale": {"method": "given", "factor": 0.5, "relative_uncertainty": 0.0}})
+    m = np.asarray(world_from_sfm, float)
+    s = float(np.cbrt(np.linalg.det(m[:3, :3])))
+    up_sfm = (m[:3, :3] / s).T @ [0.0, 0.0, 1.0]
+    write_json(ws.alignment_json, {"world_from_sfm": m.tolist(), "up_sfm": up_sfm.tolist(),
+                                   "scale": {"method": "given", "factor": s, "relative_uncertainty": 0.0},
+                                   "door_heights_sfm": []})
 
 
 def labelled_cloud_world(seed=0, far_cluster=True) -> LabelledCloud:

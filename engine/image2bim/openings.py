@@ -42,11 +42,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cloud_io import read_cloud
 from .errors import InputError, StageError
-from .geometry.camera import Intrinsics, Pose, View, pixel_rays, project, views_from_json
+from .geometry.camera import Intrinsics, View, pixel_rays, project
 from .labels import DOOR, WINDOW
 from .options import OpeningOptions
+from .orient import world_cloud, world_views
 from .progress import Progress
 from .stages import file_signature, is_fresh, options_dict, record_stage
 from .workspace import Workspace
@@ -153,11 +153,10 @@ def extract_openings(ws: Workspace, options: OpeningOptions = OpeningOptions(),
                               time.perf_counter() - t0)
 
     walls = _load_walls(ws)
-    world_from_sfm = _load_world_from_sfm(ws)
     if options.method == "dbscan":
-        found, dropped = _dbscan_openings(ws, walls, world_from_sfm, options, progress)
+        found, dropped = _dbscan_openings(ws, walls, options, progress)
     else:
-        found, dropped = _lift_openings(ws, walls, world_from_sfm, options, progress)
+        found, dropped = _lift_openings(ws, walls, options, progress)
 
     by_kind = {"window": [], "door": []}
     order = {w.id: i for i, w in enumerate(walls)}
@@ -200,37 +199,6 @@ def _load_walls(ws: Workspace) -> list[WallFace]:
     return walls
 
 
-def _load_world_from_sfm(ws: Workspace) -> np.ndarray:
-    try:
-        doc = json.loads(ws.alignment_json.read_text(encoding="utf-8"))
-        m = np.asarray(doc["world_from_sfm"], dtype=float)
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise StageError(STAGE, f"{ws.alignment_json} has no valid world_from_sfm ({exc})") from exc
-    if m.shape != (4, 4) or not np.all(np.isfinite(m)) or np.linalg.det(m[:3, :3]) <= 0:
-        raise StageError(STAGE, f"{ws.alignment_json}: world_from_sfm is not a 4x4 similarity")
-    return m
-
-
-def _world_views(ws: Workspace, world_from_sfm: np.ndarray) -> list[View]:
-    """The registered views with their poses moved from the sfm frame to the world frame.
-
-    With world = A x_sfm + b (A = s R_s), s x_cam = R R_s^T x_world + (s t - R R_s^T b): the same
-    pixels, so the world pose is R' = R R_s^T, t' = s t - R' b.
-    """
-    try:
-        views = views_from_json(json.loads(ws.poses_json.read_text(encoding="utf-8")))
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise StageError(STAGE, f"{ws.poses_json} is not a valid pose list ({exc})") from exc
-    a, b = world_from_sfm[:3, :3], world_from_sfm[:3, 3]
-    s = float(np.cbrt(np.linalg.det(a)))
-    rs = a / s
-    out = []
-    for v in views:
-        r = v.pose.R @ rs.T
-        out.append(View(v.name, v.intrinsics, Pose(r, s * v.pose.t - r @ b)))
-    return out
-
-
 # --- hosting --------------------------------------------------------------------------------------
 
 def _host(walls: list[WallFace], point: np.ndarray, options: OpeningOptions) -> tuple[int | None, float]:
@@ -263,10 +231,10 @@ def _r(x, nd: int = 4):
 
 # --- method "dbscan" ------------------------------------------------------------------------------
 
-def _dbscan_openings(ws, walls, world_from_sfm, options, progress):
+def _dbscan_openings(ws, walls, options, progress):
     import open3d as o3d
 
-    cloud = read_cloud(ws.cloud).transformed(world_from_sfm)
+    cloud = world_cloud(ws)
     found, dropped = [], []
     params = {WINDOW: (options.window_eps_m, options.window_min_points),
               DOOR: (options.door_eps_m, options.door_min_points)}
@@ -329,10 +297,10 @@ class _Rect:
         return max(self.box[1] - self.box[0], 0.0) * max(self.box[3] - self.box[2], 0.0)
 
 
-def _lift_openings(ws, walls, world_from_sfm, options, progress):
+def _lift_openings(ws, walls, options, progress):
     import cv2
 
-    views = _world_views(ws, world_from_sfm)
+    views = world_views(ws)
     rects: list[_Rect] = []
     seen_views = []
     unhosted = {"window": 0, "door": 0}
