@@ -475,7 +475,7 @@ def format_table(result: EvaluationResult) -> str:
             f"{c.found}/{c.missed}/{c.false}")
     pm = r.perimeter
     row("Perimeter (m)", _f(pm.predicted_m, "{:.2f}"), _f(pm.true_m, "{:.2f}"),
-        f"{pm.error_m:+.2f} ({_f(pm.accuracy_pct, '{:.2f}')} %)")
+        f"{pm.error_m:+.2f} (acc. {_f(pm.accuracy_pct, '{:.2f}')} %)")
     a = r.area
     row("Footprint area (m2)", _f(a.predicted_m2, "{:.2f}"), _f(a.true_m2, "{:.2f}"),
         f"{a.predicted_m2 - a.true_m2:+.2f}")
