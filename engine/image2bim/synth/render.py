@@ -73,37 +73,42 @@ class Renderer:
         if key not in self._dirs_cache:
             jj, ii = np.meshgrid(np.arange(K.width) + 0.5, np.arange(K.height) + 0.5)
             self._dirs_cache[key] = np.stack([(jj - K.cx) / K.fx, (ii - K.cy) / K.fy, np.ones_like(jj)],
-                                             axis=-1).reshape(-1, 3)
+                                             axis=-1).reshape(-1, 3).astype(np.float32)
         return self._dirs_cache[key]
 
     def render(self, K: Intrinsics, pose: Pose) -> Frame:
-        d_cam = self._camera_dirs(K)
-        d = d_cam @ pose.R  # world directions with camera z = 1: t_hit is the z-depth
-        rays = np.concatenate([np.broadcast_to(pose.center, d.shape), d], axis=1).astype(np.float32)
+        d = self._camera_dirs(K) @ pose.R.astype(np.float32)  # world directions, camera z = 1
+        rays = np.empty((len(d), 6), dtype=np.float32)
+        rays[:, :3] = pose.center
+        rays[:, 3:] = d
         ans = self._scene.cast_rays(self._o3d.core.Tensor(rays))
-        t = ans["t_hit"].numpy().astype(np.float64)
-        prim = ans["primitive_ids"].numpy().astype(np.int64)
-        normals = ans["primitive_normals"].numpy().astype(np.float64)
+        t = ans["t_hit"].numpy()  # z-depth, because camera-frame z of every direction is 1
         hit = np.isfinite(t)
         mesh = self.building.mesh
         labels = np.zeros(len(t), dtype=np.uint8)
-        labels[hit] = mesh.labels[prim[hit]]
-
-        d_unit = d / np.linalg.norm(d, axis=1, keepdims=True)
-        # Sky: brighter toward the horizon.
-        elev = np.clip(d_unit[:, 2], 0.0, 1.0)[:, None]
-        rgb = (1 - elev) * np.array([0.78, 0.86, 0.95]) + elev * np.array([0.36, 0.55, 0.85])
+        inv_len = 1.0 / np.sqrt(np.einsum("ij,ij->i", d, d))
+        rgb = np.empty((len(t), 3), dtype=np.float32)
+        if not hit.all():  # sky, brighter toward the horizon
+            miss = np.flatnonzero(~hit)
+            elev = np.clip(d[miss, 2] * inv_len[miss], 0.0, 1.0)[:, None]
+            rgb[miss] = (1 - elev) * np.array([0.78, 0.86, 0.95], np.float32) + elev * np.array(
+                [0.36, 0.55, 0.85], np.float32)
         if hit.any():
-            th, dh, nh = t[hit], d[hit], normals[hit]
-            points = pose.center + th[:, None] * dh
-            du = d_unit[hit]
-            cos_view = np.sum(nh * du, axis=1)
-            nh = np.where(cos_view[:, None] > 0, -nh, nh)  # two-sided: the side the camera sees
+            # Interiors hit everywhere: plain slices then, integer indices (faster than masks) else.
+            sel = slice(None) if hit.all() else np.flatnonzero(hit)
+            prim = ans["primitive_ids"].numpy()[sel].astype(np.int64)
+            labels[sel] = mesh.labels[prim]
+            th, dh = t[sel], d[sel]
+            nh = ans["primitive_normals"].numpy()[sel]
+            points = pose.center.astype(np.float32) + th[:, None] * dh
+            cos_view = np.einsum("ij,ij->i", nh, dh) * inv_len[sel]
             slant = np.maximum(np.abs(cos_view), 0.2)
-            footprint = th / K.fx / slant  # one pixel on the surface, metres
-            light = np.asarray(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)
-            shade = AMBIENT + (1 - AMBIENT) * np.clip(nh @ light, 0.0, 1.0)
-            rgb[hit] = albedo(points, mesh.materials[prim[hit]], footprint) * shade[:, None]
+            footprint = th / np.float32(K.fx) / slant  # one pixel on the surface, metres
+            light = (np.asarray(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)).astype(np.float32)
+            # Two-sided: the side the camera sees faces against the ray.
+            n_dot_l = np.where(cos_view > 0, -1.0, 1.0) * (nh @ light)
+            shade = AMBIENT + (1 - AMBIENT) * np.clip(n_dot_l, 0.0, 1.0)
+            rgb[sel] = albedo(points, mesh.materials[prim], footprint) * shade[:, None]
         depth = np.where(hit, t, np.inf).astype(np.float32)
         shape = (K.height, K.width)
         return Frame((np.clip(rgb, 0, 1) * 255 + 0.5).astype(np.uint8).reshape(*shape, 3),

@@ -16,8 +16,8 @@ BASE_FREQUENCY = 0.5
 """Lowest noise frequency, cycles per metre."""
 OCTAVES = 7
 """Noise octaves, each twice the previous frequency (0.5 .. 32 cycles per metre)."""
-SPOT_FREQUENCY = 3.0
-"""Frequency of the dark blotches, cycles per metre."""
+SPOT_OCTAVE = 3
+"""The octave (4 cycles per metre) whose peaks become sharp-edged dark blotches."""
 
 #: material -> (base RGB 0..1, textured, contrast)
 MATERIALS = {
@@ -35,33 +35,56 @@ MATERIALS = {
     M.M_PLAIN_CEILING: ((0.90, 0.90, 0.90), False, 0.0),
 }
 
-_CORNERS = [(dx, dy, dz) for dx in (0, 1) for dy in (0, 1) for dz in (0, 1)]
+_PERIOD = 64
+"""Lattice period of the noise table, cells. Each salt rotates and shifts the lookup, so octaves
+and surfaces neither line up nor repeat together."""
+_S1 = _PERIOD + 1
+_S2 = _S1 * _S1
+_TABLE: list = []
+_TRANSFORMS: dict = {}
 
 
-def _hash(ix, iy, iz, salt: int) -> np.ndarray:
-    """Uniform 0..1 per integer lattice point (a 64-bit integer mix; wraps on purpose)."""
-    h = (ix.view(np.uint64) * np.uint64(0x9E3779B185EBCA87)
-         ^ iy.view(np.uint64) * np.uint64(0xC2B2AE3D27D4EB4F)
-         ^ iz.view(np.uint64) * np.uint64(0x165667B19E3779F9)
-         ^ np.uint64(salt * 0x27D4EB2F165667C5 % 2**64))
-    h ^= h >> np.uint64(29)
-    h *= np.uint64(0xBF58476D1CE4E5B9)
-    h ^= h >> np.uint64(32)
-    return (h >> np.uint64(40)).astype(np.float64) / float(2**24 - 1)
+def _table() -> np.ndarray:
+    """Random lattice values 0..1, float32, (_PERIOD + 1)^3 with the first layer repeated (wraps)."""
+    if not _TABLE:
+        core = np.random.default_rng(4242).random((_PERIOD,) * 3, dtype=np.float32)
+        _TABLE.append(np.pad(core, ((0, 1),) * 3, mode="wrap").reshape(-1))
+    return _TABLE[0]
+
+
+def _transform(salt: int):
+    if salt not in _TRANSFORMS:
+        rng = np.random.default_rng([777, salt])
+        q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        _TRANSFORMS[salt] = (q.astype(np.float32), rng.uniform(0, _PERIOD, 3).astype(np.float32))
+    return _TRANSFORMS[salt]
 
 
 def value_noise(p: np.ndarray, salt: int) -> np.ndarray:
-    """Smooth noise 0..1 at points ``p`` (n, 3) in lattice units."""
-    i = np.floor(p)
-    f = p - i
-    i = i.astype(np.int64)
-    u = f * f * (3.0 - 2.0 * f)
-    out = np.zeros(len(p))
-    for dx, dy, dz in _CORNERS:
-        w = ((u[:, 0] if dx else 1 - u[:, 0]) * (u[:, 1] if dy else 1 - u[:, 1])
-             * (u[:, 2] if dz else 1 - u[:, 2]))
-        out += w * _hash(i[:, 0] + dx, i[:, 1] + dy, i[:, 2] + dz, salt)
-    return out
+    """Smooth noise 0..1 (float32) at points ``p`` (n, 3) in lattice units; ``salt`` picks the field."""
+    table = _table()
+    rot, shift = _transform(salt)
+    p = np.asarray(p, dtype=np.float32)
+    # Per-axis contiguous arrays: column views of (n, 3) are strided and several times slower.
+    cols = [np.ascontiguousarray(p[:, k]) for k in range(3)]
+    idx = None
+    us = []
+    for j, stride in enumerate((_S2, _S1, 1)):
+        q = cols[0] * rot[0, j] + cols[1] * rot[1, j] + cols[2] * rot[2, j] + shift[j]
+        fl = np.floor(q)
+        f = q - fl
+        us.append(f * f * (3.0 - 2.0 * f))
+        i = (fl.astype(np.int32) & (_PERIOD - 1)) * stride
+        idx = i if idx is None else idx + i
+    ux, uy, uz = us
+
+    def lerp(a, b, t):
+        return a + (b - a) * t
+
+    def edge(off):  # along z between the two lattice values at offset ``off``
+        return lerp(table[idx + off], table[idx + (off + 1)], uz)
+
+    return lerp(lerp(edge(0), edge(_S1), uy), lerp(edge(_S2), edge(_S2 + _S1), uy), ux)
 
 
 def _fade(freq: float, footprint_m: np.ndarray) -> np.ndarray:
@@ -73,27 +96,34 @@ def albedo(points: np.ndarray, materials: np.ndarray, footprint_m: np.ndarray) -
 
     footprint_m : (n,) size of one pixel on the surface, metres (depth / focal, over the slant).
     """
-    out = np.zeros((len(points), 3))
+    out = np.zeros((len(points), 3), dtype=np.float32)
     for mat in np.unique(materials):
         sel = np.nonzero(materials == mat)[0]
         base, textured, contrast = MATERIALS.get(int(mat), ((0.5, 0.5, 0.5), True, 1.0))
-        colour = np.broadcast_to(np.asarray(base), (len(sel), 3)).copy()
+        colour = np.broadcast_to(np.asarray(base, np.float32), (len(sel), 3)).copy()
         if textured:
-            p, fp = points[sel], footprint_m[sel]
-            salt = 1000 * int(mat)
-            signal = np.zeros(len(sel))
+            p, fp = points[sel].astype(np.float32), footprint_m[sel].astype(np.float32)
+            salt = 100 * int(mat)
+            signal = np.zeros(len(sel), dtype=np.float32)
+            tint = dark = None
             for k in range(OCTAVES):
                 freq = BASE_FREQUENCY * 2**k
                 w = _fade(freq, fp)
                 live = w > 0
-                if not live.any():
-                    break
-                signal[live] += w[live] * (value_noise(p[live] * freq, salt + k) - 0.5) * 1.4
-            spot = value_noise(p * SPOT_FREQUENCY, salt + 50)
-            edge = np.maximum(0.02, SPOT_FREQUENCY * fp * 0.5)
-            dark = np.clip((spot - 0.68) / edge + 0.5, 0.0, 1.0) * _fade(SPOT_FREQUENCY, fp)
+                if live.all():
+                    v = value_noise(p * np.float32(freq), salt + k)
+                else:
+                    v = np.full(len(sel), 0.5, dtype=np.float32)
+                    if live.any():
+                        v[live] = value_noise(p[live] * np.float32(freq), salt + k)
+                signal += w * (v - 0.5) * 1.4
+                if k == 0:
+                    tint = v - 0.5
+                if k == SPOT_OCTAVE:
+                    # Sharp-edged dark blotches where this octave peaks: corners for SIFT.
+                    edge = np.maximum(0.02, freq * fp * 0.5)
+                    dark = np.clip((v - 0.68) / edge + 0.5, 0.0, 1.0) * w
             shade = np.clip(1.0 + contrast * signal, 0.15, 1.8) * (1.0 - 0.5 * dark)
-            tint = value_noise(p * BASE_FREQUENCY, salt + 77) - 0.5
-            colour *= shade[:, None] * (1.0 + 0.3 * tint[:, None] * np.array([1.0, -0.3, -1.0]))
+            colour *= shade[:, None] * (1.0 + 0.3 * tint[:, None] * np.array([1.0, -0.3, -1.0], np.float32))
         out[sel] = colour
     return np.clip(out, 0.0, 1.0)
