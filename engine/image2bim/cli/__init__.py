@@ -21,6 +21,7 @@ COMMANDS = [
     "demo",
     "validate",
     "evaluate",
+    "models",
 ]
 
 
