@@ -149,7 +149,11 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
         raise StageError(STAGE, f"no wall found; no vertical plane with at least {options.min_points} "
                          f"points among the {len(pts)} wall points of {ws.cloud}")
     progress.update(0.9, message="tidy")
-    walls = _close_corners([_to_wall(f, views, pts, options) for f in pieces], options)
+    walls = [_to_wall(f, views, wall.points, options) for f in pieces]
+    walls = _close_corners([w for w in walls if w.height >= options.min_wall_height_m], options)
+    if not walls:
+        raise StageError(STAGE, f"no wall found; every vertical face in {ws.cloud} is lower than "
+                         f"{options.min_wall_height_m} m")
     walls = _ordered(walls)
     write_json(ws.walls_json, {"frame": "world", "units": "m", "walls": [w.to_dict() for w in walls]})
     counts = {"wall_points": int(len(wall)), "filtered_points": int(len(pts)), "planes": len(faces),
@@ -210,8 +214,7 @@ def _ransac_faces(pts, conf, options: WallOptions, progress: Progress) -> list[_
     o3d.utility.random.seed(options.seed)
     remaining = np.arange(len(pts))
     faces: list[_Face] = []
-    bands = [options.ransac_distance_m, options.ransac_distance_m / 3.0, options.face_distance_m,
-             options.face_distance_m, options.face_distance_m]
+    bands = [options.face_distance_m] * 4
     for attempt in range(options.max_walls):
         if len(remaining) < options.min_points:
             break
@@ -228,6 +231,13 @@ def _ransac_faces(pts, conf, options: WallOptions, progress: Progress) -> list[_
         if abs(c) / norm3 > options.max_normal_z or horiz == 0:
             remaining = np.delete(remaining, inliers)
             continue
+        # Within the coarse band a plane may straddle two walls meeting at a corner; a second,
+        # fine RANSAC on its inliers picks the one face that holds the most points.
+        sub = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts[remaining[inliers]]))
+        fine, _ = sub.segment_plane(options.face_distance_m, 3, options.ransac_iterations)
+        fa, fb, fc, fd = (float(v) for v in fine)
+        if math.hypot(fa, fb) > 0 and abs(fc) / math.sqrt(fa * fa + fb * fb + fc * fc) <= options.max_normal_z:
+            a, b, c, d, horiz = fa, fb, fc, fd, math.hypot(fa, fb)
         zm = float(pts[remaining[inliers], 2].mean())
         n0 = np.array([a, b]) / horiz
         rho0 = -(d + c * zm) / horiz
@@ -300,7 +310,7 @@ def _to_wall(face: _Face, views: list[View], all_pts: np.ndarray, options: WallO
     sign = _camera_side(face, lo, hi, 0.5 * (zlo + zhi), views, all_pts)
     face = _Face(face.n * sign, face.rho * sign, face.points, face.conf)
     n = face.n
-    lo, hi = face.extent(options.end_percentile)
+    lo, hi = _extend_ends(face, all_pts, *face.extent(options.end_percentile), options)
     foot = face.n * face.rho
     start, end = foot + lo * face.u, foot + hi * face.u
     support = min(1.0, len(face.points) / options.full_support_points)
@@ -308,6 +318,30 @@ def _to_wall(face: _Face, views: list[View], all_pts: np.ndarray, options: WallO
     return Wall("", (float(start[0]), float(start[1])), (float(end[0]), float(end[1])),
                 (float(n[0]), float(n[1])), float(zlo), float(max(zhi - zlo, 1e-3)), confidence,
                 int(len(face.points)), (float(n[0]), float(n[1]), 0.0, -float(face.rho)))
+
+
+def _extend_ends(face: _Face, raw: np.ndarray, lo: float, hi: float, options: WallOptions) -> tuple[float, float]:
+    """Extend the face line's ends over wall points on the face that the outlier filter dropped.
+
+    Statistical outlier removal also drops the genuine points where a sparse cloud thins out
+    (walls seen only at grazing angles, corners), which would leave the wall short. Raw wall
+    points on the face (within ``face_distance_m``) that continue the wall in steps no longer
+    than ``end_extend_step_m`` extend it.
+    """
+    if options.end_extend_step_m <= 0:
+        return lo, hi
+    on_face = np.abs(raw[:, :2] @ face.n - face.rho) <= options.face_distance_m
+    s = np.sort(raw[on_face, :2] @ face.u)
+    return -_walk(-lo, -s[s < lo][::-1], options.end_extend_step_m), _walk(hi, s[s > hi], options.end_extend_step_m)
+
+
+def _walk(end: float, beyond: np.ndarray, step: float) -> float:
+    """Advance ``end`` over the ascending values ``beyond`` it while each is within ``step`` of the last."""
+    for v in beyond:
+        if v - end > step:
+            break
+        end = float(v)
+    return end
 
 
 def _camera_side(face: _Face, lo: float, hi: float, zmid: float, views: list[View], all_pts) -> float:
