@@ -36,8 +36,8 @@ def write_room(folder):
         "doors": [],
     }
     path = os.path.join(folder, "room.json")
-    with io.open(path, "w", encoding="utf-8") as f:
-        f.write(json.dumps(doc, ensure_ascii=False))
+    with io.open(path, "wb") as f:
+        f.write(json.dumps(doc).encode("utf-8"))
     return path
 
 
