@@ -113,3 +113,162 @@ def run_scene(kind: str, scene_dir, run_dir, seed: int = 0, images: int | None =
     metrics = evaluate(load_bim(run_dir / "bim.json"), load_bim(scene_dir / "gt_bim.json"))
     seconds, colmap = stage_records(run_dir)
     return SceneRun(kind, scene_dir, run_dir, run, metrics, seconds, colmap, peak, render_seconds)
+
+
+def _targets_for(kind: str) -> str:
+    return "exterior" if kind == "facade" else "interior"
+
+
+def metrics_row(metrics) -> dict:
+    """The few figures a bench table shows for one run."""
+    s = metrics.summary()
+    return {
+        "windows": f"{metrics.windows.found}/{metrics.windows.true} (+{metrics.windows.false})",
+        "doors": f"{metrics.doors.found}/{metrics.doors.true} (+{metrics.doors.false})",
+        "iou": metrics.area.iou,
+        "perimeter_error_pct": None if metrics.perimeter.accuracy_pct is None
+        else 100.0 - metrics.perimeter.accuracy_pct,
+        "center_error_max_cm": None if s["in_plane_m"]["max"] is None else 100.0 * s["in_plane_m"]["max"],
+        "height_error_max_cm": None if metrics.walls.height_error_max_m is None
+        else 100.0 * metrics.walls.height_error_max_m,
+    }
+
+
+def _copy_upstream(src: Path, dst: Path) -> None:
+    """Seed ``dst`` with ``src``'s workspace so that a variant run resumes after the shared stages."""
+    import shutil
+
+    if dst.exists():
+        return
+    shutil.copytree(src, dst, ignore=shutil.ignore_patterns("*.tmp*"))
+
+
+def _machine() -> dict:
+    import platform
+
+    import numpy
+
+    info = {"python": platform.python_version(), "cpus": os.cpu_count(), "platform": platform.platform(),
+            "numpy": numpy.__version__}
+    for mod in ("pycolmap", "open3d"):
+        try:
+            info[mod] = __import__(mod).__version__
+        except Exception as exc:  # a missing optional library is reported, not fatal
+            info[mod] = f"unavailable ({type(exc).__name__})"
+    return info
+
+
+def bench(out, scenes, seed=0, images=None, openings=("lift", "dbscan"), mask_noise=(),
+          backends=("sparse",)) -> dict:
+    """Run every scene and variant; returns the JSON-ready report that ``format_bench`` prints."""
+    from .evaluate import check_targets
+
+    out = Path(out)
+    report = {"machine": _machine(), "seed": seed, "scenes": []}
+    for kind in scenes:
+        scene_dir = out / kind / "scene"
+        for backend in backends:
+            main_method = openings[0]
+            run_dir = out / kind / f"run-{backend}-{main_method}"
+            sr = run_scene(kind, scene_dir, run_dir, seed=seed, images=images, child_process=True,
+                           extra_args=["--openings", main_method, "--backend", backend])
+            total = sum(sr.stage_seconds.values())
+            entry = {
+                "kind": kind, "backend": backend, "openings": main_method,
+                "metrics": metrics_row(sr.metrics), "targets_missed": check_targets(sr.metrics, _targets_for(kind)),
+                "stage_seconds": sr.stage_seconds, "total_seconds": total,
+                "colmap_seconds": sr.colmap_seconds, "own_seconds": total - sr.colmap_seconds,
+                "peak_rss_mb": sr.peak_rss_mb, "render_seconds": sr.render_seconds,
+                "variants": [],
+            }
+            for method in openings[1:]:
+                alt_dir = out / kind / f"run-{backend}-{method}"
+                _copy_upstream(run_dir, alt_dir)
+                alt = run_scene(kind, scene_dir, alt_dir, seed=seed, images=images, child_process=True,
+                                extra_args=["--openings", method, "--backend", backend])
+                entry["variants"].append({"variant": f"openings={method}", "metrics": metrics_row(alt.metrics),
+                                          "targets_missed": check_targets(alt.metrics, _targets_for(kind))})
+            for level in mask_noise:
+                entry["variants"].append(_noise_variant(kind, scene_dir, run_dir, out, level, seed, images,
+                                                        main_method, backend))
+            report["scenes"].append(entry)
+    return report
+
+
+def _noise_variant(kind, scene_dir, run_dir, out, level, seed, images, method, backend) -> dict:
+    """Rerun from the cloud stage on with the true masks degraded at ``level`` (poses are reused)."""
+    import cv2
+    import numpy as np
+
+    from .atomic import atomic_path
+    from .evaluate import check_targets
+    from .segment.noise import degrade_masks
+
+    noisy = out / kind / f"masks-noise-{level:g}"
+    if not noisy.exists():
+        rng = np.random.default_rng(seed + int(level * 1000))
+        tmp_dir = noisy.with_name(noisy.name + ".tmp")
+        tmp_dir.mkdir(parents=True, exist_ok=True)
+        for path in sorted((scene_dir / "masks").glob("*.png")):
+            mask = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+            with atomic_path(tmp_dir / path.name) as tmp:
+                cv2.imwrite(str(tmp), degrade_masks(mask, level, rng))
+        os.replace(tmp_dir, noisy)
+    alt_dir = out / kind / f"run-{backend}-{method}-noise-{level:g}"
+    _copy_upstream(run_dir, alt_dir)
+    scene = json.loads((scene_dir / "scene.json").read_text(encoding="utf-8"))
+    args = run_args(scene, scene_dir, alt_dir, ["--openings", method, "--backend", backend])
+    args[args.index("--masks") + 1] = str(noisy)
+    proc = subprocess.run([sys.executable, "-m", "image2bim", "run", *args, "--json"],
+                          capture_output=True, text=True)
+    if proc.returncode != 0:
+        return {"variant": f"mask-noise={level:g}", "error": proc.stderr.strip()[-400:]}
+    from .evaluate import evaluate
+    from .schema import load_bim
+
+    metrics = evaluate(load_bim(alt_dir / "bim.json"), load_bim(scene_dir / "gt_bim.json"))
+    return {"variant": f"mask-noise={level:g}", "metrics": metrics_row(metrics),
+            "targets_missed": check_targets(metrics, _targets_for(kind))}
+
+
+def _fmt(v, spec):
+    return "-" if v is None else format(v, spec)
+
+
+def format_bench(report: dict) -> str:
+    """Terminal tables: one metrics row per run and variant, then time and memory per scene."""
+    lines = [f"image2bim bench  (python {report['machine']['python']}, {report['machine']['cpus']} cpus, "
+             f"pycolmap {report['machine'].get('pycolmap')}, open3d {report['machine'].get('open3d')})", ""]
+    head = f"{'scene':<12}{'variant':<18}{'windows':>12}{'doors':>9}{'IoU':>7}{'perim%':>8}{'ctr cm':>8}{'h cm':>6}"
+    lines += [head, "-" * len(head)]
+    for e in report["scenes"]:
+        rows = [(f"{e['backend']} {e['openings']}", e["metrics"], e["targets_missed"])]
+        rows += [(v["variant"], v.get("metrics"), v.get("targets_missed", [v.get("error", "")]))
+                 for v in e["variants"]]
+        for name, m, missed in rows:
+            if m is None:
+                lines.append(f"{e['kind']:<12}{name:<18}  failed: {missed[0][:40]}")
+                continue
+            lines.append(f"{e['kind']:<12}{name:<18}{m['windows']:>12}{m['doors']:>9}{_fmt(m['iou'], '.4f'):>7}"
+                         f"{_fmt(m['perimeter_error_pct'], '.2f'):>8}{_fmt(m['center_error_max_cm'], '.1f'):>8}"
+                         f"{_fmt(m['height_error_max_cm'], '.1f'):>6}" + ("" if not missed else "  *"))
+    lines += ["", "* misses a target of issue 3:"]
+    for e in report["scenes"]:
+        for t in e["targets_missed"]:
+            lines.append(f"  {e['kind']} {e['backend']} {e['openings']}: {t}")
+    lines.append("")
+    stages = []
+    for e in report["scenes"]:
+        for s in e["stage_seconds"]:
+            if s not in stages:
+                stages.append(s)
+    head = f"{'scene':<12}" + "".join(f"{s[:8]:>9}" for s in stages) + f"{'total':>8}{'colmap':>8}{'own/col':>8}{'peak MB':>9}"
+    lines += ["wall time per stage, seconds (child process per scene)", head, "-" * len(head)]
+    for e in report["scenes"]:
+        ratio = e["own_seconds"] / e["colmap_seconds"] if e["colmap_seconds"] else None
+        lines.append(f"{e['kind']:<12}" + "".join(f"{_fmt(e['stage_seconds'].get(s), '.2f'):>9}" for s in stages)
+                     + f"{e['total_seconds']:>8.1f}{e['colmap_seconds']:>8.1f}{_fmt(ratio, '.2f'):>8}"
+                     f"{_fmt(e['peak_rss_mb'], '.0f'):>9}")
+    lines.append("own/col: everything but pycolmap over pycolmap's time (target < 0.5); "
+                 "peak MB: the run's peak resident memory (target < 2048 on the interior scene)")
+    return "\n".join(lines)

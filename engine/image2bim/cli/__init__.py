@@ -19,6 +19,7 @@ COMMANDS = [
     "synth",
     "run",
     "demo",
+    "bench",
     "validate",
     "evaluate",
     "models",
