@@ -68,6 +68,8 @@ class PosesResult:
     points3D: int
     colmap_seconds: float
     """Seconds spent inside pycolmap in this call (0 when skipped)."""
+    matches_reused: bool
+    """True when features and matches came from an earlier run's database (only mapping ran)."""
     skipped: bool
     seconds: float
     model_dir: Path
@@ -94,7 +96,7 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     if is_fresh(ws, STAGE, fingerprint, [ws.poses_json, model_dir(ws)]):
         views = load_views(ws)
         counts = (read_record(ws, STAGE) or {}).get("counts", {})
-        return PosesResult(views, len(views), len(frames), int(counts.get("points3D", 0)), 0.0, True,
+        return PosesResult(views, len(views), len(frames), int(counts.get("points3D", 0)), 0.0, True, True,
                            time.perf_counter() - t0, model_dir(ws))
 
     if hasattr(pycolmap, "set_random_seed"):
@@ -103,7 +105,7 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     token = pycolmap.CancellationToken()
     colmap_seconds = 0.0
     with _cancel_watch(progress, token):
-        database, colmap_seconds = _features_and_matches(ws, frames, image_dir, options, fingerprint,
+        database, colmap_seconds, reused = _features_and_matches(ws, frames, image_dir, options, fingerprint,
                                                          progress, token)
         progress.update(0.5, None, "mapping")
         t = time.perf_counter()
@@ -141,10 +143,10 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     seconds = time.perf_counter() - t0
     counts = {"images": len(frames), "registered": registered, "points3D": rec.num_points3D(),
               "mean_reprojection_error_px": round(float(rec.compute_mean_reprojection_error()), 4),
-              "colmap_seconds": round(colmap_seconds, 4)}
+              "colmap_seconds": round(colmap_seconds, 4), "matches_reused": reused}
     record_stage(ws, STAGE, fingerprint, [ws.poses_json, model_dir(ws)], seconds, counts)
-    return PosesResult(views, registered, len(frames), rec.num_points3D(), colmap_seconds, False, seconds,
-                       model_dir(ws))
+    return PosesResult(views, registered, len(frames), rec.num_points3D(), colmap_seconds, reused, False,
+                       seconds, model_dir(ws))
 
 
 def load_views(ws: Workspace) -> list[View]:
@@ -213,7 +215,7 @@ def _common_folder(frames: list[Frame]) -> Path:
 
 
 def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress, token):
-    """Build (or reuse) ``sfm/database.db``; returns its path and the pycolmap seconds spent."""
+    """Build (or reuse) ``sfm/database.db``; returns its path, the pycolmap seconds and whether reused."""
     import pycolmap
 
     database = ws.sfm / "database.db"
@@ -225,7 +227,7 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
     if database.exists() and record.exists():
         try:
             if json.loads(record.read_text(encoding="utf-8")) == made_with:
-                return database, 0.0
+                return database, 0.0, True
         except ValueError:
             pass
     # Built under a temporary name: a killed run leaves no database that looks complete.
@@ -284,7 +286,7 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
         raise Cancelled("cancelled during poses")
     os.replace(tmp, database)
     write_json(record, made_with)
-    return database, seconds
+    return database, seconds, False
 
 
 def _pairs(names: list[str], options: PosesOptions) -> list[tuple[str, str]] | None:
