@@ -14,7 +14,8 @@ from dataclasses import dataclass, field, replace
 @dataclass(frozen=True)
 class FramesOptions:
     video_frames: int = 60
-    """Frames taken evenly from a video input."""
+    """Frames taken evenly from a video input (paper: about 300, Nerfstudio's default, up to 550; fewer
+    keep CPU pycolmap short, raise it when too few frames register)."""
     label_format: str = "ids"
     """How masks encode classes: ``ids``, ``paper-exterior``, ``paper-interior`` or a PALETTE.json path."""
     palette_tolerance: float = 60.0
@@ -32,7 +33,7 @@ class PosesOptions:
     exhaustive_max: int = 40
     """``auto`` matches every pair up to this many images, sequentially above."""
     sequential_overlap: int = 10
-    """Sequential matching: each frame is matched with this many following frames."""
+    """Sequential matching: each frame is matched with this many following frames (plus 2, 4, 8, ... on)."""
     max_num_features: int = 8192
     """SIFT features per image."""
     min_registered_fraction: float = 0.5
@@ -43,14 +44,16 @@ class PosesOptions:
     """pycolmap threads; 1 with a fixed seed makes a run repeat exactly."""
     seed: int = 0
     """Random seed for pycolmap's RANSAC and mapping."""
+    verbose: bool = False
+    """Let pycolmap print its INFO log lines to stderr (not part of the stage fingerprint)."""
 
 
 @dataclass(frozen=True)
 class CloudOptions:
     min_track_length: int = 2
-    """SfM points seen in fewer images are dropped."""
+    """SfM points seen in fewer images are dropped (2: keep every triangulated point)."""
     max_reprojection_error_px: float = 4.0
-    """SfM points with a larger mean reprojection error are dropped, pixels."""
+    """SfM points with a larger mean reprojection error are dropped, pixels (COLMAP's own filter: 4)."""
 
 
 @dataclass(frozen=True)

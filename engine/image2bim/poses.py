@@ -88,8 +88,10 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     progress = progress or Progress()
     frames = load_frames(ws)
     image_dir = _common_folder(frames)
+    opts = options_dict(options)
+    opts.pop("verbose", None)  # logging changes no result
     fingerprint = {
-        "options": options_dict(options),
+        "options": opts,
         "pycolmap": pycolmap.__version__,
         "frames": [{"name": f.name, **file_signature(f.path)} for f in frames],
     }
@@ -104,7 +106,7 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     ws.sfm.mkdir(parents=True, exist_ok=True)
     token = pycolmap.CancellationToken()
     colmap_seconds = 0.0
-    with _cancel_watch(progress, token):
+    with _cancel_watch(progress, token), _colmap_log(pycolmap, options.verbose):
         database, colmap_seconds, reused = _features_and_matches(ws, frames, image_dir, options, fingerprint,
                                                          progress, token)
         progress.update(0.5, None, "mapping")
@@ -180,6 +182,17 @@ def parse_camera(text: str | None) -> tuple[float, float, float, float] | None:
     if len(values) != 4 or not all(np.isfinite(v) and v > 0 for v in values):
         raise InputError(f"--camera: expected four positive numbers fx,fy,cx,cy in pixels, got {text!r}")
     return values
+
+
+@contextmanager
+def _colmap_log(pycolmap, verbose: bool):
+    """pycolmap logs hundreds of INFO lines per run; show warnings and errors only unless verbose."""
+    before = pycolmap.logging.minloglevel
+    pycolmap.logging.minloglevel = 0 if verbose else 1
+    try:
+        yield
+    finally:
+        pycolmap.logging.minloglevel = before
 
 
 @contextmanager
