@@ -468,8 +468,8 @@ def _f(v, fmt="{:.3f}"):
 def format_table(result: EvaluationResult) -> str:
     """The metrics as a terminal table (80 columns), laid out like the paper's Tables 2, 4 and 6."""
     r = result
-    lines = [f"{'':<30}{'predicted':>14}{'true':>14}{'error':>20}"]
-    row = lambda name, p, t, e="": lines.append(f"{name:<30}{p:>14}{t:>14}{e:>20}")  # noqa: E731
+    lines = [f"{'':<30}{'predicted':>12}{'true':>12}{'error':>24}"]
+    row = lambda name, p, t, e="": lines.append(f"{name:<30}{p:>12}{t:>12}{e:>24}".rstrip())  # noqa: E731
     for c in (r.windows, r.doors):
         row(f"{c.kind.capitalize()} (found/missed/false)", str(c.predicted), str(c.true),
             f"{c.found}/{c.missed}/{c.false}")
