@@ -72,11 +72,15 @@ def test_second_run_skips_and_changed_option_reruns(tmp_path):
     assert read_record(ws, "frames")["finished_at"] == finished
     changed = prepare_frames(ws, img_dir, mask_dir, FramesOptions(palette_tolerance=30.0))
     assert not changed.skipped and changed.masks_written == 3
+    ws.mask_path("img2").unlink()  # an output deleted by hand is made again
+    redone = prepare_frames(ws, img_dir, mask_dir, FramesOptions(palette_tolerance=30.0))
+    assert not redone.skipped and ws.mask_path("img2").exists()
 
 
-def test_video_frames_are_taken_evenly(tmp_path):
-    video = tmp_path / "walk.avi"
-    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, (W, H))
+@pytest.mark.parametrize("file_name, codec", [("walk.avi", "MJPG"), ("walk.mp4", "mp4v")])
+def test_video_frames_are_taken_evenly(tmp_path, file_name, codec):
+    video = tmp_path / file_name
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*codec), 10, (W, H))
     for i in range(30):
         img = np.full((H, W, 3), i * 8, np.uint8)  # brightness encodes the frame index
         writer.write(img)
@@ -89,6 +93,13 @@ def test_video_frames_are_taken_evenly(tmp_path):
     # Frames 0, 10, 19, 29 of 0..29 (evenly spread, JPEG keeps the grey level within a few units).
     assert np.allclose(brightness, [0, 80, 152, 232], atol=4)
     assert all(f.path.parent == ws.frames and (f.width, f.height) == (W, H) for f in res.frames)
+
+
+def test_unreadable_video_is_named(tmp_path):
+    video = tmp_path / "clip.mp4"
+    video.write_bytes(b"\x00" * 1000)
+    with pytest.raises(InputError, match=r"clip\.mp4: (OpenCV cannot open|the video has no readable|no frame)"):
+        prepare_frames(Workspace(tmp_path / "out").create(), video)
 
 
 def test_paper_palette_with_jpeg_noise(tmp_path):

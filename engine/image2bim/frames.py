@@ -114,7 +114,9 @@ def prepare_frames(ws: Workspace, images, masks=None, options: FramesOptions = F
     }
     if is_fresh(ws, STAGE, fingerprint, [ws.frames_json]):
         frames = load_frames(ws)
-        return FramesResult(frames, kind, source, 0, True, time.perf_counter() - t0)
+        # Extracted frames or converted masks deleted by hand make the stage run again.
+        if all(f.path.exists() and (masks_dir is None or ws.mask_path(f.name).exists()) for f in frames):
+            return FramesResult(frames, kind, source, 0, True, time.perf_counter() - t0)
 
     if kind == "folder":
         frames = _read_folder(image_files, progress)
