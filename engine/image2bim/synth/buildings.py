@@ -165,7 +165,7 @@ def _gt(kind, walls: list[WallSpec], openings: list[Opening]) -> dict:
                       "backend": "synthetic",
                       "scale": {"method": "ground_truth", "factor": 1.0, "relative_uncertainty": 0.0}},
            "walls": [], "windows": [], "doors": []}
-    r = lambda x: round(float(x), 6)  # noqa: E731
+    r = lambda x: round(float(x), 9)  # noqa: E731
     for i, w in enumerate(walls):
         doc["walls"].append({"id": f"W{i + 1}", "start": [r(w.start[0]), r(w.start[1])],
                              "end": [r(w.end[0]), r(w.end[1])], "normal": [r(w.normal[0]), r(w.normal[1])],

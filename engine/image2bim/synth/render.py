@@ -43,7 +43,8 @@ MASK_FORMATS = ("ids", "paper-interior", "paper-exterior")
 def intrinsics_for(size: tuple[int, int]) -> Intrinsics:
     """The synthetic camera for a ``(width, height)`` image: fx = fy = 0.8 width, centred."""
     w, h = size
-    return Intrinsics(FOCAL_FACTOR * w, FOCAL_FACTOR * w, w / 2.0, h / 2.0, int(w), int(h))
+    f = round(FOCAL_FACTOR * w, 9)  # 76.8, not 76.80000000000001: camera_arg round-trips exactly
+    return Intrinsics(f, f, w / 2.0, h / 2.0, int(w), int(h))
 
 
 @dataclass
