@@ -293,16 +293,18 @@ def _convert_mask(path: Path, frame: Frame, label_format: str, palette, toleranc
         return raw.astype(np.uint8)
     if raw.ndim != 3 or raw.shape[2] < 3:
         raise InputError(f"{path}: single-channel mask but --labels {label_format} expects colour masks")
-    rgb = raw[..., 2::-1].astype(np.float32)  # OpenCV reads BGR(A)
-    if raw.dtype == np.uint16:
-        rgb /= 257.0
+    scale = 1.0 / 257.0 if raw.dtype == np.uint16 else 1.0
     ids = np.array(list(palette), dtype=np.uint8)
     colors = np.array([palette[c] for c in palette], dtype=np.float32)
-    # (h, w, k) distances: k is at most 6 classes, so this stays small.
-    dist = np.linalg.norm(rgb[:, :, None, :] - colors[None, None, :, :], axis=-1)
-    nearest = np.argmin(dist, axis=-1)
-    within = np.take_along_axis(dist, nearest[..., None], axis=-1)[..., 0] <= tolerance
-    return np.where(within, ids[nearest], 0).astype(np.uint8)
+    out = np.zeros(raw.shape[:2], np.uint8)
+    rows = max(1, 2 ** 20 // raw.shape[1])  # about a million pixels at a time bounds the memory
+    for r in range(0, raw.shape[0], rows):
+        rgb = raw[r:r + rows, :, 2::-1].astype(np.float32) * scale  # OpenCV reads BGR(A)
+        dist = np.linalg.norm(rgb[:, :, None, :] - colors[None, None, :, :], axis=-1)
+        nearest = np.argmin(dist, axis=-1)
+        within = np.take_along_axis(dist, nearest[..., None], axis=-1)[..., 0] <= tolerance
+        out[r:r + rows] = np.where(within, ids[nearest], 0)
+    return out
 
 
 def _write_png(path: Path, ids: np.ndarray) -> None:
