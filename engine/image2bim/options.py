@@ -90,8 +90,14 @@ class OrientOptions:
     door_min_points: int = 15
     """Door groups with fewer points are not measured."""
     door_extent_percentile: float = 1.0
-    """A door's height is the spread between this and 100 minus this percentile of its points'
-    heights, divided by (1 - 2p/100), exact for points spread evenly over the door, percent."""
+    """Without a wall above (floor below) a door, its top (bottom) is this (100 minus this) percentile
+    of its points' heights moved out by p/(1 - 2p) of their spread, exact for evenly spread points, percent."""
+    door_neighbour_fraction: float = 0.15
+    """Wall points over a door and floor points in front of it count when within this fraction of
+    the door's rough height (0.15 of 2.1 m: about 0.3 m) of it; they mark its top and bottom."""
+    door_min_neighbours: int = 3
+    """Fewer wall points over a door (floor points before it) than this: the door's own points
+    give its top (bottom)."""
     door_outlier_ratio: float = 0.2
     """Doors whose height differs from the median by more than this fraction are not used (a door
     seen only in part, or two stacked doors grouped together)."""
@@ -128,6 +134,8 @@ class WallOptions:
     """Pieces of a plane with fewer points are not walls."""
     min_wall_length_m: float = 0.3
     """Pieces of a plane shorter than this along it are not walls, metres."""
+    min_wall_height_m: float = 1.0
+    """Faces lower than this are not walls (a parapet's inner face, a kerb, a sill), metres."""
     merge_angle_deg: float = 5.0
     """Faces within this angle ... (paper's duplicate filter: 5 degrees)."""
     merge_distance_m: float = 0.1
@@ -136,6 +144,9 @@ class WallOptions:
     end_percentile: float = 0.0
     """Face line ends at this and 100 minus this percentile of the points along it, percent
     (paper: 0, the extreme projections)."""
+    end_extend_step_m: float = 0.25
+    """Wall points on the face that the outlier filter dropped still extend a wall's ends while each
+    is within this of the next, metres (sparse points thin out toward corners; 0: off)."""
     height_percentile: float = 0.0
     """base_z and the top at this and 100 minus this percentile of the points' z, percent
     (paper: 0, the minimum and maximum z)."""

@@ -24,8 +24,9 @@ How the frame is found:
 * **Origin:** z = 0 at the floor (median floor height; without floor points the lowest wall
   points), x = y = 0 at the middle of the walls' plan extent.
 * **Scale:** ``options.scale`` ("given", exact); else ``options.door_height_m`` ("door_height":
-  the door points are grouped in plan, each door's height is the spread of its points' heights,
-  and the factor is the known height over the median door height; the uncertainty comes from the
+  the door points are grouped in plan; each door reaches from the floor in front of it to the
+  lower edge of the wall points above it (falling back to the spread of its own points where
+  either is missing), and the factor is the known height over the median door height; the uncertainty comes from the
   spread between doors and the number of points); else "unscaled" (factor 1, uncertainty 1.0, and
   every metre threshold of later stages is applied to reconstruction units).
 
@@ -156,7 +157,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     if options.scale is not None:
         method, factor, rel = "given", float(options.scale), 0.0
     elif options.door_height_m is not None:
-        door_heights, factor_sfm, rel = _door_scale(pts[cloud.labels == DOOR] @ rot.T, options)
+        door_heights, factor_sfm, rel = _door_scale(pts @ rot.T, cloud.labels, options)
         if not door_heights:
             n_door = int(np.sum(cloud.labels == DOOR))
             raise StageError(STAGE, f"no door found in {ws.cloud} to measure the scale from "
@@ -345,13 +346,18 @@ def _origin(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -> np
     return np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), z0])
 
 
-def _door_scale(door_r: np.ndarray, options: OrientOptions) -> tuple[list[float], float, float]:
+def _door_scale(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -> tuple[list[float], float, float]:
     """Door heights (sfm units), their robust median and the median's relative uncertainty.
 
-    ``door_r``: (n, 3) door-labelled points, rotated sfm frame (z up, sfm units).
+    ``pts_r``: (n, 3) points in the rotated sfm frame (z up, sfm units), ``labels`` their classes.
+    A door's top is where the wall above it begins (the lowest wall points over the door), its
+    bottom the floor in front of it; each falls back to the door points' own spread where that neighbour is missing.
+    Sparse points never reach an edge, so a boundary between two labels is placed far better than
+    either side's extreme, and it is what the masks drew.
     """
     import open3d as o3d
 
+    door_r = pts_r[labels == DOOR]
     if len(door_r) < options.door_min_points:
         return [], 0.0, 0.0
     z = door_r[:, 2]
@@ -363,16 +369,16 @@ def _door_scale(door_r: np.ndarray, options: OrientOptions) -> tuple[list[float]
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(plan))
     groups = np.asarray(pcd.cluster_dbscan(eps=options.door_cluster_eps_fraction * extent,
                                            min_points=options.door_core_points))
-    p = options.door_extent_percentile / 100.0
+    walls, floor = pts_r[labels == WALL], pts_r[labels == FLOOR]
     heights, meas = [], []
     for g in range(groups.max() + 1 if len(groups) else 0):
-        zg = z[groups == g]
-        if len(zg) < options.door_min_points:
+        member = door_r[groups == g]
+        if len(member) < options.door_min_points:
             continue
-        lo, hi = np.percentile(zg, [100.0 * p, 100.0 * (1.0 - p)])
-        # For points spread evenly over the door the p..1-p spread is (1 - 2p) of its height.
-        heights.append(float((hi - lo) / (1.0 - 2.0 * p)))
-        meas.append(math.sqrt(2.0 * max(p, 0.5 / len(zg)) * (1.0 - p) / len(zg)) / (1.0 - 2.0 * p))
+        h, m = _one_door(member, walls, floor, options)
+        if h > 0:
+            heights.append(h)
+            meas.append(m)
     if not heights:
         return [], 0.0, 0.0
     h = np.array(heights)
@@ -384,6 +390,48 @@ def _door_scale(door_r: np.ndarray, options: OrientOptions) -> tuple[list[float]
     if len(h) >= 2:
         rel2 += (1.2533 * float(np.std(h, ddof=1)) / med) ** 2 / len(h)
     return [float(x) for x in h], med, math.sqrt(rel2)
+
+
+def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, options: OrientOptions) -> tuple[float, float]:
+    """Height of one door (rotated sfm frame, sfm units) and its relative uncertainty."""
+    p = options.door_extent_percentile / 100.0
+    z = door[:, 2]
+    lo, hi = np.percentile(z, [100.0 * p, 100.0 * (1.0 - p)])
+    rough = (hi - lo) / (1.0 - 2.0 * p)  # exact for points spread evenly over the door
+    if rough <= 0:
+        return 0.0, 0.0
+    centre = door[:, :2].mean(axis=0)
+    _, _, vt = np.linalg.svd(door[:, :2] - centre, full_matrices=False)
+    along, across = vt[0], vt[1]
+    u = (door[:, :2] - centre) @ along
+    u0, u1 = np.percentile(u, [10.0, 90.0])
+    reach = options.door_neighbour_fraction * rough
+    var = 0.0  # squared uncertainty of top and bottom, sfm units^2
+
+    wu = (walls[:, :2] - centre) @ along
+    wn = (walls[:, :2] - centre) @ across
+    above = walls[(wu >= u0) & (wu <= u1) & (np.abs(wn) <= reach) & (walls[:, 2] > hi)
+                  & (walls[:, 2] < hi + reach)]
+    if len(above) >= options.door_min_neighbours:
+        wall_low = float(np.percentile(above[:, 2], 100.0 * p))
+        # The wall's lower edge, not the middle of the gap: seen from above (a drone), the recessed
+        # leaf hides behind the lintel, so the door points stop short while the wall face does not.
+        top = wall_low
+        var += (wall_low - hi) ** 2 / 12.0
+    else:
+        top = hi + p * rough
+        var += p * (1.0 - p) * rough ** 2 / len(z)
+
+    fd = np.linalg.norm(floor[:, :2] - centre, axis=1) if len(floor) else np.zeros(0)
+    below = floor[(fd <= reach + 0.5 * (u1 - u0)) & (floor[:, 2] < lo + reach)] if len(floor) else floor
+    if len(below) >= options.door_min_neighbours:
+        bottom = float(np.median(below[:, 2]))
+        var += float(np.var(below[:, 2])) / len(below)
+    else:
+        bottom = lo - p * rough
+        var += p * (1.0 - p) * rough ** 2 / len(z)
+    height = top - bottom
+    return (float(height), math.sqrt(var) / height) if height > 0 else (0.0, 0.0)
 
 
 __all__ = ["Alignment", "OrientResult", "orient_and_scale", "load_alignment", "world_cloud", "world_views"]
