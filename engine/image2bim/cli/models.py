@@ -154,16 +154,24 @@ def _onnx_export(module, inputs, path, input_names, output_names, dynamic_axes, 
                   opset_version=opset)
     if "dynamo" in inspect.signature(torch.onnx.export).parameters:
         kwargs["dynamo"] = False  # the TorchScript exporter honours dynamic_axes as written
-    with torch.no_grad():
+    import warnings
+
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # the legacy exporter's notice
         torch.onnx.export(module, inputs, str(path), **kwargs)
 
 
 def export_sam(encoder_path: Path, decoder_path: Path, model_id: str, opset: int = 17) -> None:
     """SAM 2.1 -> encoder and decoder ONNX files with the signatures of ``image2bim.segment.models``."""
-    import torch
     from sam2.build_sam import build_sam2_hf
 
-    sam = build_sam2_hf(model_id, device="cpu").eval()
+    export_sam_model(build_sam2_hf(model_id, device="cpu").eval(), encoder_path, decoder_path, opset)
+
+
+def export_sam_model(sam, encoder_path: Path, decoder_path: Path, opset: int = 17) -> None:
+    """An already built sam2 ``SAM2Base`` -> the encoder and decoder ONNX files."""
+    import torch
+
     encoder, decoder = _sam_wrappers(sam)
     image = torch.randn(1, 3, 1024, 1024)
     _onnx_export(encoder, (image,), encoder_path, ["image"],
