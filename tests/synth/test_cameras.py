@@ -5,7 +5,8 @@ import pytest
 
 from image2bim.synth import build_building
 from image2bim.synth.buildings import PAPER_BUILDING_HEIGHT_M, PAPER_CIRCLE_HEIGHT_M, PAPER_PASS_HEIGHTS_M
-from image2bim.synth.cameras import jittered_pose
+from image2bim.synth.buildings import PLAIN_ROOM_PITCH_DEG
+from image2bim.synth.cameras import WALK_PITCH_DEG, jittered_pose
 
 
 def _forward(pose):
@@ -43,8 +44,10 @@ def test_walk_stays_inside_at_eye_height_and_moves_smoothly(kind):
     assert steps.max() < 1.0
     turns = [np.degrees(np.arccos(np.clip(_forward(a) @ _forward(b), -1, 1))) for a, b in zip(poses, poses[1:])]
     assert max(turns) < 30.0  # consecutive frames overlap (horizontal field of view is 64 degrees)
-    # Mostly level, looking at walls rather than floor or ceiling.
-    assert all(abs(_forward(p)[2]) < np.sin(np.radians(15)) for p in poses)
+    # Looking at the walls, a little down; the plain room's walk looks down at its textured floor.
+    pitch = PLAIN_ROOM_PITCH_DEG if kind == "plain-room" else WALK_PITCH_DEG
+    elevations = [np.degrees(np.arcsin(_forward(p)[2])) for p in poses]
+    assert np.all(np.abs(np.array(elevations) - pitch) < 12.0)
     assert all(_is_rotation(p.R) for p in poses)
 
 

@@ -196,3 +196,11 @@ def test_out_must_be_a_folder(tmp_path):
     f.write_text("x")
     with pytest.raises(InputError, match="not a folder"):
         render_scene("room", f, images=1, size=(32, 24))
+
+
+def test_rerender_with_fewer_frames_leaves_no_stale_frames(tmp_path):
+    render_scene("room", tmp_path, seed=1, images=3, size=(32, 24))
+    res = render_scene("room", tmp_path, seed=1, images=2, size=(32, 24))
+    for sub in ("images", "masks", "depth"):
+        assert len(list((tmp_path / sub).iterdir())) == 2
+    assert json.loads(res.scene_json.read_text())["images"] == 2

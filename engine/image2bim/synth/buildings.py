@@ -47,6 +47,8 @@ END_MARGIN_M = 0.35
 """Smallest distance from an opening to the end of its wall's face line, metres."""
 GAP_M = 0.3
 """Smallest distance between two openings on one wall, metres."""
+PLAIN_ROOM_PITCH_DEG = -20.0
+"""Mean view elevation of the plain room's walk, degrees (down toward the textured floor)."""
 #: The paper's flight (section 3.1.1): five passes and a circle, metres, for a building this tall.
 PAPER_PASS_HEIGHTS_M = (2.0, 8.0, 14.0, 20.0, 28.0)
 PAPER_CIRCLE_HEIGHT_M = 38.0
@@ -214,14 +216,16 @@ def _interior(kind, seed, rng, poly, height, thickness, n_windows, n_doors, plai
     if plain:
         info["furniture"] = _furniture(rng, mb, walls, openings)
     path_seed = int(rng.integers(2**31))
+    # Untextured walls give SIFT nothing: the plain room's walk looks down at the floor and furniture.
+    pitch = PLAIN_ROOM_PITCH_DEG if plain else cameras.WALK_PITCH_DEG
     return Building(kind, seed, True, mb.build(), walls, openings, door_h,
-                    lambda n: cameras.walk_path(poly, n, np.random.default_rng([path_seed, n]), height),
+                    lambda n: cameras.walk_path(poly, n, np.random.default_rng([path_seed, n]), height, pitch),
                     _gt(kind, walls, openings), info)
 
 
 def _furniture(rng, mb, walls, openings) -> int:
     """A few boxes against the walls, clear of the openings; they keep the camera path free."""
-    count = int(rng.integers(3, 6))
+    count = int(rng.integers(4, 8))
     placed = 0
     taken = [(o.wall, o.u0, o.u1) for o in openings]
     for _ in range(200):

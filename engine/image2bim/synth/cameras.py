@@ -14,6 +14,8 @@ WALK_INSET_M = 1.0
 """The walk keeps this far from the walls, metres (smaller in narrow rooms)."""
 WALK_HEIGHT_M = (1.5, 1.7)
 """Eye height range of the hand-held walk, metres."""
+WALK_PITCH_DEG = -3.0
+"""Mean view elevation of the walk, degrees (slightly down, as a hand-held camera)."""
 
 
 def _rot(axis: str, angle: float) -> np.ndarray:
@@ -81,8 +83,12 @@ def _loop_samples(poly: np.ndarray, n_dense: int = 2000):
     return pts, np.concatenate([[0.0], np.cumsum(step)[:-1]]), float(step.sum()), np.concatenate(normals)
 
 
-def walk_path(room: np.ndarray, n: int, rng: np.random.Generator, room_height: float) -> list[Pose]:
-    """A loop inside the room (counter-clockwise plan polygon, metres), looking across it at the walls."""
+def walk_path(room: np.ndarray, n: int, rng: np.random.Generator, room_height: float,
+              pitch_deg: float = WALK_PITCH_DEG) -> list[Pose]:
+    """A loop inside the room (counter-clockwise plan polygon, metres), looking across it at the walls.
+
+    pitch_deg : mean view elevation, degrees (negative: down).
+    """
     extent = np.ptp(room, axis=0).min()
     loop = _inset(room, min(WALK_INSET_M, 0.3 * extent))
     pts, s, total, normals = _loop_samples(loop)
@@ -107,7 +113,7 @@ def walk_path(room: np.ndarray, n: int, rng: np.random.Generator, room_height: f
         z = 0.5 * (lo + hi) + 0.06 * np.sin(phase + 6 * np.pi * k / n) + rng.normal(0, 0.015)
         eye = np.array([*(pts[idx] + rng.normal(0, 0.03, 2)), float(np.clip(z, lo, min(hi, room_height - 0.3)))])
         poses.append(jittered_pose(eye, look, rng.normal(0, np.radians(3)),
-                                   np.radians(-3) + rng.normal(0, np.radians(3)), rng.normal(0, np.radians(2))))
+                                   np.radians(pitch_deg) + rng.normal(0, np.radians(3)), rng.normal(0, np.radians(2))))
     return poses
 
 

@@ -12,7 +12,8 @@ Output folder (``render_scene``)::
     depth/frame_0000.npy    float32 z-depth in the camera frame, metres, inf where nothing is hit
     poses.json              true poses, ``views_to_json(views, frame="world")``
     gt_bim.json             the true bim.json (schema 1.0)
-    scene.json              kind, seed, size, intrinsics, camera_arg "fx,fy,cx,cy", door_height_m, counts
+    scene.json              kind, seed, images, width, height, intrinsics, camera_arg "fx,fy,cx,cy",
+                            door_height_m, counts, mask_format, ground_label; the facade's flight heights
 """
 
 from __future__ import annotations
@@ -163,7 +164,8 @@ def render_scene(kind: str, out_dir, seed: int = 0, images: int | None = None, s
     """Render scene ``kind`` (one of ``KINDS``) from ``seed`` into ``out_dir``; see the module docstring.
 
     images : frame count (default 40 for rooms, 150 for the facade); size : (width, height) pixels.
-    Every file is written to a temporary name and renamed, so a killed run leaves no half-file.
+    Every file is written to a temporary name and renamed, so a killed run leaves no half-file;
+    ``frame_*`` files left in ``out_dir`` by an earlier render with more frames are removed.
     """
     if kind not in KINDS:
         raise InputError(f"unknown scene kind {kind!r}; choose one of {', '.join(KINDS)}")
@@ -199,6 +201,12 @@ def render_scene(kind: str, out_dir, seed: int = 0, images: int | None = None, s
         if progress is not None:
             progress.update(i + 1, n, name)
 
+    # A folder rendered before with more frames would mix two scenes: drop our own leftover frames.
+    written = set(res.images + res.masks + res.depths)
+    for sub, ext in (("images", "jpg"), ("masks", "png"), ("depth", "npy")):
+        for stale in sorted((out / sub).glob(f"frame_*.{ext}")):
+            if stale not in written:
+                stale.unlink()
     write_json(res.poses_json, views_to_json([View(nm, K, p) for nm, p in zip(names, poses)], frame="world"))
     gt = building.gt
     gt["source"]["image_count"] = n
@@ -209,7 +217,7 @@ def render_scene(kind: str, out_dir, seed: int = 0, images: int | None = None, s
     res.camera_arg = f"{K.fx:g},{K.fy:g},{K.cx:g},{K.cy:g}"
     res.door_height_m = round(building.door_height_m, 6)
     write_json(res.scene_json, {
-        "kind": kind, "seed": int(seed), "width": width, "height": height, "intrinsics": K.to_dict(),
+        "kind": kind, "seed": int(seed), "images": n, "width": width, "height": height, "intrinsics": K.to_dict(),
         "camera_arg": res.camera_arg, "door_height_m": res.door_height_m, "counts": res.counts,
         "mask_format": mask_format, "interior": building.interior,
         "labels": {str(k): v for k, v in L.CLASS_NAMES.items()},
