@@ -5,12 +5,14 @@ an "sfm" frame 0.5 x smaller and rotated off z, so the stage must apply ``world_
 """
 
 import json
+import shutil
 
 import cv2
 import numpy as np
 import pytest
 
 import box_room as br
+from image2bim.cloud_io import write_cloud
 from image2bim.errors import InputError, StageError
 from image2bim.openings import extract_openings
 from image2bim.options import OpeningOptions
@@ -53,7 +55,7 @@ def test_lift_finds_every_opening_on_its_wall_within_5_cm_and_none_false(lift_re
         assert np.linalg.norm(np.array(entry["center"]) - op.face_center) < 0.05
         assert entry["width"] == pytest.approx(op.u1 - op.u0, abs=0.05)
         assert entry["height"] == pytest.approx(op.z1 - op.z0, abs=0.05)
-        assert "depth" not in entry  # a mask says nothing about the recess: centre on the face
+        assert "depth" not in entry  # masks say nothing about the recess and there is no cloud
         assert entry["views"] >= 2 and 0 < entry["confidence"] <= 1
 
 
@@ -89,6 +91,23 @@ def test_second_run_is_skipped_and_a_changed_option_reruns(lift_ws, lift_result)
     stricter = extract_openings(lift_ws, OpeningOptions(min_views=6))
     assert not stricter.skipped
     assert len(stricter.windows) + len(stricter.doors) < 5  # only the door has 6 views
+
+
+def test_lift_measures_depth_from_the_labelled_cloud(lift_ws, tmp_path):
+    """With cloud.ply, recessed windows get their depth and a box centre behind the face."""
+    ws = Workspace(tmp_path / "with_cloud")
+    shutil.copytree(lift_ws.root, ws.root)
+    write_cloud(ws.cloud, br.labelled_cloud_world().transformed(np.linalg.inv(br.similarity())))
+    res = extract_openings(ws)
+    assert not res.skipped  # the cloud is a new input
+    pairs, extra = br.match(res.windows + res.doors, br.OPENINGS, tol=0.05)
+    assert len(pairs) == len(br.OPENINGS) and extra == []
+    for entry, op in pairs:
+        if op.depth:
+            assert entry["depth"] == pytest.approx(op.depth, abs=0.02)
+        else:
+            assert "depth" not in entry
+        assert np.linalg.norm(np.array(entry["center"]) - op.center) < 0.05
 
 
 def test_lift_opening_on_a_missing_wall_is_dropped_not_moved(tmp_path):

@@ -19,13 +19,15 @@
   its four edges is the median over the views that saw that edge. A component cut by the image
   border is a partial view: its edges along the cut are not measured and are left out of the
   medians (the view still counts as support). Confidence is the share of the views that should
-  have seen the opening (its centre projects into the image, unoccluded) that did.
+  have seen the opening (its centre projects into the image, unoccluded) that did. Masks say
+  nothing about the recess, so when ``ws.cloud`` exists the depth is measured from the labelled
+  points of the opening's class inside its rectangle (``lift_depth_from_cloud``).
 
 Then every opening gets a host wall by perpendicular distance to the face planes, among the walls
 whose extent it lies in (``wall_extent_margin_m``); one farther than ``max_host_distance_m`` from
 every wall is dropped and listed with the reason. ``center`` is the centre of the opening's box,
 which spans from the wall face back by ``depth`` (``center = face point - normal * depth / 2``);
-without a measured depth (``lift``, or a flat cluster) ``depth`` is left out and ``center`` lies on
+without a measured depth (flush, or too few points) ``depth`` is left out and ``center`` lies on
 the face. Writes ``ws.openings_json``::
 
     {"method": "lift", "windows": [{"id": "win0", "host_wall_id": "w0", "center": [x, y, z],
@@ -144,6 +146,8 @@ def extract_openings(ws: Workspace, options: OpeningOptions = OpeningOptions(),
         if not ws.poses_json.exists():
             raise StageError(STAGE, f"{ws.poses_json} does not exist; run the poses stage first")
         inputs.append(ws.poses_json)
+        if options.lift_depth_from_cloud and ws.cloud.exists():
+            inputs.append(ws.cloud)
         inputs += sorted(ws.masks.glob("*.png")) if ws.masks.is_dir() else []
     fingerprint = {"options": options_dict(options), "inputs": [file_signature(p) for p in inputs],
                    "versions": _versions(options.method)}
@@ -265,12 +269,17 @@ def _dbscan_openings(ws, walls, options, progress):
                 lo, hi_ = uzn[:, axis].min(), uzn[:, axis].max()
                 mid, half = 0.5 * (lo + hi_), 0.5 * (hi_ - lo) * widen
                 spans.append((mid - half, mid + half))
-            deepest = -float(np.percentile(uzn[:, 2], 5))
-            depth = deepest if deepest >= options.min_depth_m else None
+            depth = _depth(uzn[:, 2], options)
             found.append(_box_entry(kind, wall, spans[0][0], spans[0][1], spans[1][0], spans[1][1], depth,
                                     float(np.mean(c)), points=int(n)))
     progress.update(1.0)
     return found, dropped
+
+
+def _depth(n: np.ndarray, options: OpeningOptions) -> float | None:
+    """Recess behind the face from the points' signed distances n (metres, + toward the cameras)."""
+    deepest = -float(np.percentile(n, options.depth_percentile))
+    return deepest if deepest >= options.min_depth_m else None
 
 
 def _far_reason(dist: float, options: OpeningOptions) -> str:
@@ -301,6 +310,8 @@ def _lift_openings(ws, walls, options, progress):
     import cv2
 
     views = world_views(ws)
+    cloud = world_cloud(ws) if options.lift_depth_from_cloud and ws.cloud.exists() else None
+    cls_of = {kind: cls for cls, kind in KINDS.items()}
     rects: list[_Rect] = []
     seen_views = []
     unhosted = {"window": 0, "door": 0}
@@ -360,7 +371,15 @@ def _lift_openings(ws, walls, options, progress):
             expected = _views_expecting(walls, wi, centre, [views[i] for i in seen_views],
                                         options.wall_extent_margin_m)
             confidence = len(support) / max(expected, len(support))
-            found.append(_box_entry(kind, wall, *box, None, confidence, views=len(support),
+            depth = None
+            if cloud is not None:
+                uzn = wall.to_wall(cloud.points[cloud.labels == cls_of[kind]])
+                inside = ((uzn[:, 0] >= box[0]) & (uzn[:, 0] <= box[1]) & (uzn[:, 1] >= box[2])
+                          & (uzn[:, 1] <= box[3]) & (uzn[:, 2] >= -options.max_host_distance_m)
+                          & (uzn[:, 2] <= options.max_host_distance_m))
+                if inside.sum() >= options.min_depth_points:
+                    depth = _depth(uzn[inside, 2], options)
+            found.append(_box_entry(kind, wall, *box, depth, confidence, views=len(support),
                                     full_views=len({r.view for r in group if r.valid.all()}),
                                     edges_measured=measured))
     for kind, n in unhosted.items():

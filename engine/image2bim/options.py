@@ -179,7 +179,14 @@ class OpeningOptions:
     """``dbscan``: widen each cluster's extent by (n + 1) / (n - 1), the unbiased range of n scattered
     points, because sparse points stop short of the edges (the paper: plain bounding box)."""
     min_depth_m: float = 0.02
-    """``dbscan``: a cluster less deep than this behind the wall face is reported without depth, metres."""
+    """A recess shallower than this behind the wall face is reported without depth, metres."""
+    depth_percentile: float = 10.0
+    """Depth = minus this percentile of the opening points' signed distances to the face (robust to
+    stray points; the paper: the bounding box's extent)."""
+    lift_depth_from_cloud: bool = True
+    """``lift``: measure each opening's depth from the labelled cloud's points of its class inside it."""
+    min_depth_points: int = 10
+    """``lift``: fewer labelled points than this inside an opening leave its depth unmeasured."""
     max_host_distance_m: float = 0.5
     """An opening farther than this from every wall plane gets no host and is dropped, metres."""
     wall_extent_margin_m: float = 0.25
