@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import box_room as br
+from image2bim.atomic import write_json
 from image2bim.cloud_io import write_cloud
 from image2bim.errors import InputError, StageError
 from image2bim.openings import extract_openings
@@ -159,3 +160,46 @@ def test_missing_inputs_and_bad_masks_are_clear_errors(tmp_path):
     with pytest.raises(InputError, match="unknown method"):
         extract_openings(ws, OpeningOptions(method="hough"))
     assert not ws.openings_json.exists()
+
+
+def test_lift_on_a_rendered_room_with_true_poses_is_within_2_cm(small_room, tmp_path):
+    """The synth renderer's masks (recessed openings, reveals, open3d ray casting) and true poses."""
+    scene = small_room.out_dir
+    ws = Workspace(tmp_path).create()
+    shutil.copy(scene / "poses.json", ws.poses_json)
+    shutil.copytree(scene / "masks", ws.masks)
+    gt = json.loads((scene / "gt_bim.json").read_text())
+    write_json(ws.walls_json, {"walls": gt["walls"]})
+    write_json(ws.alignment_json, {"world_from_sfm": np.eye(4).tolist(), "up_sfm": [0, 0, 1],
+                                   "scale": {"method": "ground_truth", "factor": 1.0, "relative_uncertainty": 0}})
+    res = extract_openings(ws)
+    walls = {w["id"]: w for w in gt["walls"]}
+    for kind in ("windows", "doors"):
+        found = getattr(res, kind)
+        assert len(found) == len(gt[kind])
+        for true in gt[kind]:
+            normal = np.array(walls[true["host_wall_id"]]["normal"] + [0.0])
+            face_center = np.array(true["center"]) + normal * true.get("depth", 0.0) / 2
+            best = min((f for f in found if f["host_wall_id"] == true["host_wall_id"]),
+                       key=lambda f: np.linalg.norm(np.array(f["center"]) - face_center))
+            assert np.linalg.norm(np.array(best["center"]) - face_center) < 0.02
+            assert best["width"] == pytest.approx(true["width"], abs=0.03)
+            assert best["height"] == pytest.approx(true["height"], abs=0.03)
+
+
+def test_first_wall_hit_is_occlusion_aware():
+    """A ray meets the nearest face in front of the camera whose extent it hits, never one behind."""
+    from image2bim.openings import WallFace, _first_wall_hit
+
+    near = WallFace.from_dict({"id": "near", "start": [1, 2], "end": [3, 2], "normal": [0, -1],
+                               "base_z": 0, "height": 2.5})
+    far = WallFace.from_dict({"id": "far", "start": [-5, 6], "end": [5, 6], "normal": [0, -1],
+                              "base_z": 0, "height": 2.5})
+    behind = WallFace.from_dict({"id": "behind", "start": [-5, -1], "end": [5, -1], "normal": [0, 1],
+                                 "base_z": 0, "height": 2.5})
+    origins = np.zeros((3, 3)) + [0, 0, 1.5]
+    dirs = np.array([[2, 2, 0], [0, 1, 0], [2, 2, 2]], float)  # through near; beside it; over it
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    hit, t = _first_wall_hit([far, behind, near], origins, dirs, margin=0.0)
+    assert hit.tolist() == [2, 0, -1]  # the third ray passes over near (z 3.5) and above far (z 7.5)
+    assert t[0] == pytest.approx(np.hypot(2, 2))
