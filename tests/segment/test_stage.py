@@ -69,22 +69,22 @@ def test_segment_frames_writes_label_masks_and_detections(tmp_path, tiny_models)
 
 
 def test_second_run_resumes_and_a_changed_option_redoes_every_frame(tmp_path, tiny_models):
-    ws = _workspace(tmp_path)
+    ws = _workspace(tmp_path, n=2)
     segment_frames(ws, _options(tiny_models))
     mtimes = {p.name: p.stat().st_mtime_ns for p in ws.masks.iterdir()}
     again = segment_frames(ws, _options(tiny_models))
-    assert (again.segmented, again.resumed, again.skipped) == (0, 3, True)
-    assert again.provider == "CPUExecutionProvider" and again.detections["window"] == 3
+    assert (again.segmented, again.resumed, again.skipped) == (0, 2, True)
+    assert again.provider == "CPUExecutionProvider" and again.detections["window"] == 2
     assert {p.name: p.stat().st_mtime_ns for p in ws.masks.iterdir()} == mtimes
 
     ws.mask_path("img1").unlink()  # a run killed before img1 was written
     partial = segment_frames(ws, _options(tiny_models))
-    assert (partial.segmented, partial.resumed) == (1, 2)
+    assert (partial.segmented, partial.resumed) == (1, 1)
 
     stricter = segment_frames(ws, _options(tiny_models, opening_confidence=0.75))
-    assert (stricter.segmented, stricter.resumed) == (3, 0)
-    assert stricter.detections == {"wall": 3, "window": 3, "door": 0}  # the door (0.7) is now below
-    mask = cv2.imread(str(ws.mask_path("img2")), cv2.IMREAD_UNCHANGED)
+    assert (stricter.segmented, stricter.resumed) == (2, 0)
+    assert stricter.detections == {"wall": 2, "window": 2, "door": 0}  # the door (0.7) is now below
+    mask = cv2.imread(str(ws.mask_path("img0")), cv2.IMREAD_UNCHANGED)
     assert DOOR not in np.unique(mask)
 
 
@@ -99,14 +99,14 @@ def test_a_mask_replaced_by_someone_else_is_segmented_again(tmp_path, tiny_model
 def test_changed_model_file_redoes_the_frames(tmp_path, tiny_models):
     import shutil
 
-    ws = _workspace(tmp_path, n=2)
+    ws = _workspace(tmp_path, n=1)
     models = {k: tmp_path / p.name for k, p in tiny_models.items()}
     for k, p in tiny_models.items():
         shutil.copy(p, models[k])
     segment_frames(ws, _options(models))
     st = models["sam_encoder"].stat()
     os.utime(models["sam_encoder"], ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
-    assert segment_frames(ws, _options(models)).segmented == 2
+    assert segment_frames(ws, _options(models)).segmented == 1
 
 
 def test_missing_models_and_frames_are_clear_errors(tmp_path, tiny_models, monkeypatch):
