@@ -40,10 +40,12 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .atomic import write_json
 from .errors import InputError, StageError
 from .geometry.camera import Intrinsics, View, pixel_rays, project
 from .labels import DOOR, WINDOW
@@ -170,8 +172,6 @@ def extract_openings(ws: Workspace, options: OpeningOptions = OpeningOptions(),
         by_kind[kind].append(op)
     doc = {"method": options.method, "windows": by_kind["window"], "doors": by_kind["door"],
            "dropped": dropped}
-    from .atomic import write_json
-
     write_json(ws.openings_json, doc)
     counts = {"windows": len(doc["windows"]), "doors": len(doc["doors"]), "dropped": len(dropped)}
     seconds = time.perf_counter() - t0
@@ -333,14 +333,21 @@ def _lift_openings(ws, walls, options, progress):
             if not binary.any():
                 continue
             count, comp, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
-            for ci in range(1, count):
-                if stats[ci, cv2.CC_STAT_AREA] < options.min_component_px:
-                    continue
-                rect = _lift_component(walls, view, vi, kind, comp, ci, stats[ci], centroids[ci], options)
+            big = [ci for ci in range(1, count) if stats[ci, cv2.CC_STAT_AREA] >= options.min_component_px]
+            if not big:
+                continue
+            # The centroid pixel's ray picks the wall; pixel indices are at +0.5 in camera coordinates.
+            o, d = pixel_rays(k, view.pose, centroids[big] + 0.5)
+            hosts, _ = _first_wall_hit(walls, o, d, options.wall_extent_margin_m)
+            for ci, wi in zip(big, hosts):
+                rect = None if wi < 0 else _lift_component(walls[wi], int(wi), view, vi, kind, comp, ci,
+                                                           stats[ci], options)
                 if rect is None:
                     unhosted[kind] += 1
                 else:
                     rects.append(rect)
+    if not seen_views:
+        raise StageError(STAGE, f"none of the {len(views)} registered views has a mask in {ws.masks}")
     progress.update(1.0, None, "combining views")
 
     found, dropped = [], []
@@ -402,18 +409,12 @@ def _first_wall_hit(walls, origins, dirs, margin) -> tuple[np.ndarray, np.ndarra
     return best, best_t
 
 
-def _lift_component(walls, view, vi, kind, comp, ci, stat, centroid, options) -> _Rect | None:
+def _lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, options) -> _Rect | None:
+    """Component ``ci`` of ``comp`` lifted onto ``wall``'s face: a rectangle in wall coordinates."""
     import cv2
 
     k: Intrinsics = view.intrinsics
     x0, y0, w, h = (int(stat[j]) for j in range(4))
-    # The centroid of pixel indices is at +0.5 in the camera's continuous pixel coordinates.
-    o, d = pixel_rays(k, view.pose, np.array([[centroid[0] + 0.5, centroid[1] + 0.5]]))
-    wi, _ = _first_wall_hit(walls, o, d, options.wall_extent_margin_m)
-    if wi[0] < 0:
-        return None
-    wall = walls[int(wi[0])]
-
     roi = (comp[y0:y0 + h, x0:x0 + w] == ci).astype(np.uint8)
     contours, _ = cv2.findContours(roi, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     px = np.concatenate([c.reshape(-1, 2) for c in contours]) + [x0, y0]
@@ -428,14 +429,20 @@ def _lift_component(walls, view, vi, kind, comp, ci, stat, centroid, options) ->
     good = np.isfinite(t) & (t > 1e-6)
     if good.sum() < 4:
         return None
-    uzn = wall.to_wall(o[good] + d[good] * t[good, None])
-    uz, border = uzn[:, :2], corner_border[good]
+    uz_all = np.full((len(corners), 2), np.nan)
+    uz_all[good] = wall.to_wall(o[good] + d[good] * t[good, None])[:, :2]
+    uz, border = uz_all[good], corner_border[good]
     box = np.array([uz[:, 0].min(), uz[:, 0].max(), uz[:, 1].min(), uz[:, 1].max()])
     valid = np.ones(4, bool)
     if border.any():
-        tol = 2.0 * float(np.median(t[good])) / k.fx  # two pixel footprints on the wall, metres
+        # A pixel's footprint on the wall along u and z (long along u at a grazing view), metres.
+        per_px = uz_all.reshape(-1, 4, 2)
+        with np.errstate(invalid="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            footprint = np.nanmedian(np.nanmax(per_px, axis=1) - np.nanmin(per_px, axis=1), axis=0)
         for e in range(4):
             axis, other = (0, 1) if e < 2 else (1, 0)
+            tol = 2.0 * float(footprint[axis])
             extreme = (uz[:, axis] <= box[e] + tol) if e % 2 == 0 else (uz[:, axis] >= box[e] - tol)
             inner = extreme & ~border
             # A measured edge is a run of non-border pixels along most of the rectangle's side; a cut
@@ -444,7 +451,7 @@ def _lift_component(walls, view, vi, kind, comp, ci, stat, centroid, options) ->
             bins = np.floor((uz[inner, other] - lo) / max(hi - lo, 1e-9) * _EDGE_BINS).astype(int)
             covered = len(np.unique(np.clip(bins, 0, _EDGE_BINS - 1)))
             valid[e] = covered >= 0.5 * _EDGE_BINS
-    return _Rect(vi, kind, int(wi[0]), box, valid, int(stat[4]))
+    return _Rect(vi, kind, wi, box, valid, int(stat[4]))
 
 
 def _by_wall_and_kind(rects: list[_Rect]) -> dict:
@@ -483,15 +490,15 @@ def _group(rects: list[_Rect], min_overlap: float, margin: float) -> list[list[_
 
 def _views_expecting(walls, wall_index, centre, views: list[View], margin: float) -> int:
     """How many views have ``centre`` (on wall ``wall_index``'s face) in their image, unoccluded."""
-    n = 0
-    for v in views:
+    if not views:
+        return 0
+    inside = np.zeros(len(views), bool)
+    for i, v in enumerate(views):
         k = v.intrinsics
         uv, z = project(centre[None], k, v.pose)
-        if not (z[0] > 0 and 0 <= uv[0, 0] < k.width and 0 <= uv[0, 1] < k.height):
-            continue
-        o = v.pose.center[None]
-        d = (centre - v.pose.center)[None]
-        d = d / np.linalg.norm(d)
-        wi, _ = _first_wall_hit(walls, o, d, margin)
-        n += int(wi[0] == wall_index)
-    return n
+        inside[i] = z[0] > 0 and 0 <= uv[0, 0] < k.width and 0 <= uv[0, 1] < k.height
+    origins = np.array([v.pose.center for v in views])
+    dirs = centre - origins
+    dirs /= np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)
+    hosts, _ = _first_wall_hit(walls, origins, dirs, margin)
+    return int(np.sum(inside & (hosts == wall_index)))
