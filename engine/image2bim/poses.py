@@ -107,8 +107,8 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     token = pycolmap.CancellationToken()
     colmap_seconds = 0.0
     with _cancel_watch(progress, token), _colmap_log(pycolmap, options.verbose):
-        database, colmap_seconds, reused = _features_and_matches(ws, frames, image_dir, options, fingerprint,
-                                                         progress, token)
+        database, colmap_seconds, reused = _features_and_matches(
+            ws, frames, image_dir, options, fingerprint, progress, token)
         progress.update(0.5, None, "mapping")
         t = time.perf_counter()
         rec = _map(ws, database, image_dir, frames, options, progress, token)
