@@ -350,8 +350,8 @@ def _door_scale(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -
     """Door heights (sfm units), their robust median and the median's relative uncertainty.
 
     ``pts_r``: (n, 3) points in the rotated sfm frame (z up, sfm units), ``labels`` their classes.
-    A door's top is where the wall above it begins (the lowest wall points over the door), its
-    bottom the floor in front of it; each falls back to the door points' own spread where that neighbour is missing.
+    A door's top is where its points give way to the wall above it (the middle of the gap between
+    the highest door points and the lowest wall points over it), its bottom the floor in front of it; each falls back to the door points' own spread where that neighbour is missing.
     Sparse points never reach an edge, so a boundary between two labels is placed far better than
     either side's extreme, and it is what the masks drew.
     """
@@ -414,10 +414,11 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, options: O
                   & (walls[:, 2] < hi + reach)]
     if len(above) >= options.door_min_neighbours:
         wall_low = float(np.percentile(above[:, 2], 100.0 * p))
-        # The wall's lower edge, not the middle of the gap: seen from above (a drone), the recessed
-        # leaf hides behind the lintel, so the door points stop short while the wall face does not.
-        top = wall_low
-        var += (wall_low - hi) ** 2 / 12.0
+        # Neither label's points reach the edge (features on the edge itself are split between
+        # the labels), so the edge is the middle of the gap between them.
+        door_top = hi + p * rough
+        top = 0.5 * (door_top + wall_low) if wall_low > door_top else wall_low
+        var += (wall_low - door_top) ** 2 / 12.0
     else:
         top = hi + p * rough
         var += p * (1.0 - p) * rough ** 2 / len(z)
