@@ -75,8 +75,11 @@ def collect_project_choices(doc):
     levels = [{"name": element_name(l), "elevation_m": feet_to_metres(l.Elevation), "element": l}
               for l in DB.FilteredElementCollector(doc).OfClass(DB.Level)]
     levels.sort(key=lambda item: (item["elevation_m"], item["name"]))
+    basic = getattr(getattr(DB, "WallKind", None), "Basic", None)
+    # Curtain and stacked walls have no single thickness and host doors differently: offered only basic ones.
     wall_types = [{"name": element_name(t), "thickness_m": feet_to_metres(t.Width), "element": t}
-                  for t in DB.FilteredElementCollector(doc).OfClass(DB.WallType)]
+                  for t in DB.FilteredElementCollector(doc).OfClass(DB.WallType)
+                  if basic is None or getattr(t, "Kind", basic) == basic]
     wall_types.sort(key=lambda item: item["name"])
     result = {"levels": levels, "wall_types": wall_types}
     for key, category in (("door_families", DB.BuiltInCategory.OST_Doors),

@@ -11,9 +11,6 @@ from pyrevit import revit, script
 from image2bim_revit import importer
 from image2bim_revit.pyrevit_ui import PyRevitUi
 
-__title__ = "Import\nfrom JSON"
-__doc__ = "Create walls, doors and windows from an image2bim bim.json (metres, z up)."
-
 
 def main():
     config = script.get_config()
