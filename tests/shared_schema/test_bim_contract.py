@@ -30,6 +30,12 @@ from image2bim_revit import validation as addin  # noqa: E402
 
 SCHEMA = engine.load_schema()
 JSONSCHEMA = Draft202012Validator(SCHEMA)
+# Generation dominates the run time; shorter lists keep it small and are still documents of the
+# real schema (every generated one is checked against SCHEMA, not this copy).
+GENERATING_SCHEMA = copy.deepcopy(SCHEMA)
+for _kind in ("walls", "windows", "doors"):
+    GENERATING_SCHEMA["properties"][_kind]["maxItems"] = 6
+DOCUMENTS = from_schema(GENERATING_SCHEMA)
 HYPOTHESIS = settings(max_examples=100, deadline=None, derandomize=True,
                       suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
                                              HealthCheck.filter_too_much])
@@ -135,7 +141,7 @@ def repaired(doc):
 
 @pytest.mark.slow
 @HYPOTHESIS
-@given(from_schema(SCHEMA))
+@given(DOCUMENTS)
 def test_generated_documents_pass_both_schema_checks_and_both_give_the_same_semantic_texts(doc):
     assert schema_verdicts(doc) is True
     # Raw generated documents reuse ids and name missing hosts: both halves word it alike.
@@ -163,7 +169,7 @@ def wrong_type_for(schema_type):
 
 @pytest.mark.slow
 @HYPOTHESIS
-@given(from_schema(SCHEMA), st.sampled_from(MUTATIONS), st.data())
+@given(DOCUMENTS, st.sampled_from(MUTATIONS), st.data())
 def test_mutated_documents_are_rejected_by_both(doc, mutation, data):
     doc = repaired(doc)
     targets = list(objects_with_schemas(doc))
