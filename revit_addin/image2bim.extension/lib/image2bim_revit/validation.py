@@ -134,7 +134,8 @@ def _is_type(value, name):
         return _is_number(value)
     if name == "integer":
         if isinstance(value, float):
-            return value.is_integer()
+            # Not float.is_integer: keep to what every IronPython 2.7 build has.
+            return not (math.isnan(value) or math.isinf(value)) and math.floor(value) == value
         return _is_number(value)
     raise ValueError("unknown JSON Schema type %s" % _quote(name))
 
@@ -430,23 +431,34 @@ def format_issues(issues):
 
 def read_json(path):
     """Parse ``path`` as UTF-8 JSON (a byte-order mark is allowed); BimFileError if it cannot."""
+    name = _text(path)
     try:
         with io.open(path, "rb") as f:
             raw = f.read()
     except (IOError, OSError) as exc:
-        raise BimFileError("%s: cannot read the file (%s)" % (path, _os_reason(exc)))
+        raise BimFileError("%s: cannot read the file (%s)" % (name, _os_reason(exc)))
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise BimFileError("%s: not UTF-8 text (bad byte at offset %d)" % (path, exc.start))
+        raise BimFileError("%s: not UTF-8 text (bad byte at offset %d)" % (name, exc.start))
     try:
         return json.loads(text)
     except ValueError as exc:
-        raise BimFileError("%s: not valid JSON (%s)" % (path, exc))
+        raise BimFileError("%s: not valid JSON (%s)" % (name, _text(exc)))
 
 
 def _os_reason(exc):
-    return getattr(exc, "strerror", None) or "%s" % exc
+    return _text(getattr(exc, "strerror", None) or exc)
+
+
+def _text(value):
+    """``value`` as text; byte strings (a Python 2 path or OS message) decoded, never raising."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    try:
+        return "%s" % value
+    except UnicodeDecodeError:  # Python 2: an exception whose message is non-ASCII bytes
+        return bytes(value).decode("utf-8", "replace")
 
 
 def load_bim(path, schema=None):
@@ -455,7 +467,7 @@ def load_bim(path, schema=None):
     issues = validate_document(doc, schema)
     if issues:
         raise BimFileError("%s: not a valid bim.json (%d error%s):\n%s" % (
-            path, len(issues), "" if len(issues) == 1 else "s", _indent(format_issues(issues))))
+            _text(path), len(issues), "" if len(issues) == 1 else "s", _indent(format_issues(issues))))
     return doc
 
 
