@@ -203,3 +203,19 @@ def test_first_wall_hit_is_occlusion_aware():
     hit, t = _first_wall_hit([far, behind, near], origins, dirs, margin=0.0)
     assert hit.tolist() == [2, 0, -1]  # the third ray passes over near (z 3.5) and above far (z 7.5)
     assert t[0] == pytest.approx(np.hypot(2, 2))
+
+
+def test_past_a_corner_the_neighbour_wall_margin_does_not_capture_a_ray():
+    """A ray to a window near the corner of facade A crosses wall B's plane 13 cm past B's end."""
+    from image2bim.openings import WallFace, _first_wall_hit
+
+    a = WallFace.from_dict({"id": "A", "start": [0, 0], "end": [6, 0], "normal": [0, -1], "base_z": 0, "height": 3})
+    b = WallFace.from_dict({"id": "B", "start": [0, 4], "end": [0, 0], "normal": [-1, 0], "base_z": 0, "height": 3})
+    origin = np.array([[-2.0, -1.0, 1.5]])
+    d = np.array([[0.3, 0.0, 1.5]]) - origin
+    hit, _ = _first_wall_hit([b, a], origin, d / np.linalg.norm(d), margin=0.25)
+    assert hit.tolist() == [1]
+    # Beyond A's end a margin hit is still taken when nothing is hit within an extent.
+    d = np.array([[6.1, 0.0, 1.5]]) - origin
+    hit, _ = _first_wall_hit([b, a], origin, d / np.linalg.norm(d), margin=0.25)
+    assert hit.tolist() == [1]

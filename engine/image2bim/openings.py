@@ -397,16 +397,28 @@ def _lift_openings(ws, walls, options, progress):
 
 
 def _first_wall_hit(walls, origins, dirs, margin) -> tuple[np.ndarray, np.ndarray]:
-    """Per ray: index of the first wall face hit in front of the camera within its extent (-1: none), t."""
-    best_t = np.full(len(origins), np.inf)
-    best = np.full(len(origins), -1)
+    """Per ray: index of the first wall face it meets in front of the camera (-1: none), and t.
+
+    Only faces seen from their front (the side their normal points to) count. A hit within a wall's
+    measured extent wins over one that only falls within ``margin`` of it: past a corner, a wall's
+    margin lies in front of its neighbour's face and must not capture the neighbour's openings.
+    """
+    n_rays = len(origins)
+    best = {tier: (np.full(n_rays, -1), np.full(n_rays, np.inf)) for tier in ("strict", "margin")}
     for i, w in enumerate(walls):
         t = w.ray_hits(origins, dirs)
+        front = dirs @ np.array([w.normal[0], w.normal[1], 0.0]) < 0
         hit = origins + dirs * np.where(np.isfinite(t), t, 0.0)[:, None]
         uzn = w.to_wall(hit)
-        ok = (t > 1e-6) & np.isfinite(t) & w.within_extent(uzn[:, 0], uzn[:, 1], margin) & (t < best_t)
-        best_t[ok], best[ok] = t[ok], i
-    return best, best_t
+        ahead = (t > 1e-6) & np.isfinite(t) & front
+        for tier, m in (("strict", 0.0), ("margin", margin)):
+            idx, best_t = best[tier]
+            ok = ahead & w.within_extent(uzn[:, 0], uzn[:, 1], m) & (t < best_t)
+            best_t[ok], idx[ok] = t[ok], i
+    idx, t = best["strict"]
+    fallback = idx < 0
+    idx[fallback], t[fallback] = best["margin"][0][fallback], best["margin"][1][fallback]
+    return idx, t
 
 
 def _lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, options) -> _Rect | None:
