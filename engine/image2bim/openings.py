@@ -12,8 +12,9 @@
   scattered points never reach the true edges; or
 * ``lift`` (default): every view's window and door mask components (``ws.mask_path``,
   ``cv2.connectedComponentsWithStats``) are lifted onto a wall's face plane by intersecting the
-  pixel rays with it. The wall is the first face plane the component's centre ray meets in front of
-  the camera within a wall's extent, so an opening seen past a nearer wall is not put on it. Each
+  pixel rays with it. The wall is the first face the component's centre ray meets in front of the
+  camera, from the face's front side, within the wall's extent (else within ``wall_extent_margin_m``
+  of it), so an opening seen past a nearer wall is not put on it. Each
   component becomes a rectangle in wall coordinates (u along the wall from ``start``, z). Rectangles
   of one class on one wall that overlap are one opening; it needs ``min_views`` views, and each of
   its four edges is the median over the views that saw that edge. A component cut by the image
@@ -23,9 +24,11 @@
   nothing about the recess, so when ``ws.cloud`` exists the depth is measured from the labelled
   points of the opening's class inside its rectangle (``lift_depth_from_cloud``).
 
-Then every opening gets a host wall by perpendicular distance to the face planes, among the walls
-whose extent it lies in (``wall_extent_margin_m``); one farther than ``max_host_distance_m`` from
-every wall is dropped and listed with the reason. ``center`` is the centre of the opening's box,
+Then every ``dbscan`` cluster gets a host wall by perpendicular distance to the face planes, among
+the walls whose extent (plus ``wall_extent_margin_m``) holds its centroid; one farther than
+``max_host_distance_m`` from every wall is dropped and listed with the reason (a ``lift`` opening
+lies on its wall's face by construction; mask components whose ray meets no wall are counted in
+``dropped``, and so are openings seen in fewer than ``min_views`` views). ``center`` is the centre of the opening's box,
 which spans from the wall face back by ``depth`` (``center = face point - normal * depth / 2``);
 without a measured depth (flush, or too few points) ``depth`` is left out and ``center`` lies on
 the face. Writes ``ws.openings_json``::
