@@ -150,3 +150,57 @@ def test_without_the_orient_stage_is_a_stage_error(tmp_path):
     ws = sc.write(Workspace(tmp_path).create())
     with pytest.raises(StageError, match="alignment.json"):
         extract_walls(ws)
+
+
+def test_exterior_normals_point_out_toward_the_cameras_around_the_block(tmp_path):
+    # Cameras circle a 10 x 8 m block; each also has far walls in its image, hidden behind near ones.
+    block = [(0.0, 0.0), (10.0, 0.0), (10.0, 8.0), (0.0, 8.0)]
+    segs = [(s, e, -n) for s, e, n in polygon_segments(block)]
+    spots = [(5.0 + 14.0 * math.cos(t), 4.0 + 12.0 * math.sin(t)) for t in np.linspace(0, 2 * math.pi, 16)[:-1]]
+    sc = make_scene(segs, height=6.0, density=40, camera_spots=spots, seed=18, doors=[(0, 4.0, 1.0)])
+    ws, res = _run(sc, tmp_path)
+    assert len(res.walls) == 4
+    truth = _true_in_estimate(sc, ws)
+    for w, (s, e, n) in _match(res.walls, truth):
+        assert np.array(w.normal) @ n > 0.999  # outward
+
+
+def test_walls_of_a_rendered_room_from_its_true_depth(tmp_path):
+    """Points back-projected from the renderer's depth (what a perfect reconstruction would give)."""
+    from image2bim.cloud_io import LabelledCloud, write_cloud
+    from image2bim.atomic import write_json
+    from image2bim.geometry.camera import View, views_to_json
+    from image2bim.synth.buildings import build_building
+    from image2bim.synth.render import Renderer, intrinsics_for
+
+    building = build_building("l-room", seed=3)
+    K = intrinsics_for((160, 120))
+    poses = building.camera_path(16)
+    renderer = Renderer(building)
+    rng = np.random.default_rng(0)
+    pts, labels = [], []
+    for pose in poses:
+        frame = renderer.render(K, pose)
+        idx = rng.choice(np.flatnonzero(np.isfinite(frame.depth.ravel())), 1200, replace=False)
+        i, j = np.unravel_index(idx, frame.depth.shape)
+        z = frame.depth[i, j]
+        cam = np.stack([(j + 0.5 - K.cx) / K.fx * z, (i + 0.5 - K.cy) / K.fy * z, z], axis=1)
+        pts.append((cam - pose.t) @ pose.R)
+        labels.append(frame.labels[i, j])
+    world = np.concatenate(pts) + rng.normal(0, 0.005, (len(poses) * 1200, 3))
+    ws = Workspace(tmp_path).create()
+    write_cloud(ws.cloud, LabelledCloud(world, np.zeros((len(world), 3), np.uint8), np.concatenate(labels),
+                                        np.ones(len(world), np.float32)))
+    write_json(ws.poses_json, views_to_json([View(f"f{k}", K, p) for k, p in enumerate(poses)], frame="world"))
+    orient_and_scale(ws, OrientOptions(scale=1.0))
+    res = extract_walls(ws)
+    m = load_alignment(ws).world_from_sfm
+    truth = []
+    for w in building.gt["walls"]:
+        p = np.array([[*w["start"], 0.0], [*w["end"], 0.0], [*(np.add(w["start"], w["normal"])), 0.0]])
+        q = p @ m[:3, :3].T + m[:3, 3]
+        truth.append((q[0, :2], q[1, :2], q[2, :2] - q[0, :2]))
+    assert len(res.walls) == len(truth) == 6
+    _check_faces(res.walls, truth, offset_m=0.01, angle_deg=1.0, corner_m=0.03)
+    for w in res.walls:
+        assert w.height == pytest.approx(building.gt["walls"][0]["height"], abs=0.05)

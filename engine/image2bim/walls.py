@@ -149,8 +149,9 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
         raise StageError(STAGE, f"no wall found; no vertical plane with at least {options.min_points} "
                          f"points among the {len(pts)} wall points of {ws.cloud}")
     progress.update(0.9, message="tidy")
-    walls = [_to_wall(f, views, wall.points, options) for f in pieces]
-    walls = _close_corners([w for w in walls if w.height >= options.min_wall_height_m], options)
+    walls = [_to_wall(f, wall.points, options) for f in pieces]
+    walls = [w for w in walls if w.height >= options.min_wall_height_m]
+    walls = _close_corners(_face_cameras(walls, views, wall.points), options)
     if not walls:
         raise StageError(STAGE, f"no wall found; every vertical face in {ws.cloud} is lower than "
                          f"{options.min_wall_height_m} m")
@@ -300,17 +301,15 @@ def _merge_duplicates(faces: list[_Face], options: WallOptions) -> list[_Face]:
     return faces
 
 
-def _to_wall(face: _Face, views: list[View], all_pts: np.ndarray, options: WallOptions) -> Wall:
-    lo, hi = face.extent(options.end_percentile)
+def _to_wall(face: _Face, raw: np.ndarray, options: WallOptions) -> Wall:
+    """The wall of a face; its normal's sign is still arbitrary (``_face_cameras`` fixes it)."""
     z = face.points[:, 2]
     if options.height_percentile > 0:
         zlo, zhi = np.percentile(z, [options.height_percentile, 100.0 - options.height_percentile])
     else:
         zlo, zhi = float(z.min()), float(z.max())
-    sign = _camera_side(face, lo, hi, 0.5 * (zlo + zhi), views, all_pts)
-    face = _Face(face.n * sign, face.rho * sign, face.points, face.conf)
     n = face.n
-    lo, hi = _extend_ends(face, all_pts, *face.extent(options.end_percentile), options)
+    lo, hi = _extend_ends(face, raw, *face.extent(options.end_percentile), options)
     foot = face.n * face.rho
     start, end = foot + lo * face.u, foot + hi * face.u
     support = min(1.0, len(face.points) / options.full_support_points)
@@ -344,24 +343,60 @@ def _walk(end: float, beyond: np.ndarray, step: float) -> float:
     return end
 
 
-def _camera_side(face: _Face, lo: float, hi: float, zmid: float, views: list[View], all_pts) -> float:
-    """+1 or -1: the sign that makes the face normal point toward the cameras that saw the face."""
-    foot = face.n * face.rho
-    samples = np.array([[*(foot + s * face.u), zmid] for s in np.linspace(lo, hi, 7)[1:-1]])
-    total, fallback = 0.0, 0.0
-    for v in views:
-        uv, depth = project(samples, v.intrinsics, v.pose)
-        k = v.intrinsics
-        seen = (depth > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < k.width) & (uv[:, 1] >= 0) & (uv[:, 1] < k.height)
-        side = (v.pose.center[:2] - samples[:, :2]) @ face.n
-        total += float(side[seen].sum())
-        fallback += float(side.sum())
-    if total == 0.0:
-        total = fallback
-    if total == 0.0:
-        # No cameras: assume an interior, the cameras being near the middle of all wall points.
-        total = float((all_pts[:, :2].mean(axis=0) - samples[:, :2].mean(axis=0)) @ face.n)
-    return 1.0 if total >= 0 else -1.0
+def _flipped(w: Wall) -> Wall:
+    """The same face seen from the other side: normal negated, start and end swapped."""
+    a, b, c, d = w.plane
+    return Wall(w.id, w.end, w.start, (-w.normal[0], -w.normal[1]), w.base_z, w.height, w.confidence,
+                w.inlier_count, (-a, -b, -c, -d))
+
+
+def _face_cameras(walls: list[Wall], views: list[View], raw: np.ndarray) -> list[Wall]:
+    """Turn each wall's normal toward the cameras that saw it.
+
+    A camera saw a point of the face when the point is in its image, in front of it, and the
+    straight line between them passes no other wall (within that wall's height): a drone on
+    the far side of a building has the far walls in its image too, behind the near ones. Each
+    such camera votes for the side it stands on. Without any camera the walls are taken to
+    be seen from the middle of all wall points (an interior).
+    """
+    out = []
+    segs = [(np.array(w.start), np.array(w.end), w.base_z, w.base_z + w.height) for w in walls]
+    centres = np.array([v.pose.center for v in views]) if views else np.zeros((0, 3))
+    for i, w in enumerate(walls):
+        a0, a1 = np.array(w.start), np.array(w.end)
+        zmid = w.base_z + 0.5 * w.height
+        samples = np.array([[*(a0 + t * (a1 - a0)), zmid] for t in np.linspace(0.0, 1.0, 7)[1:-1]])
+        n = np.array(w.normal)
+        votes, fallback = 0.0, 0.0
+        for vi, v in enumerate(views):
+            uv, depth = project(samples, v.intrinsics, v.pose)
+            k = v.intrinsics
+            seen = (depth > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < k.width) & (uv[:, 1] >= 0) & (uv[:, 1] < k.height)
+            for j, (b0, b1, zb0, zb1) in enumerate(segs):
+                if j != i and seen.any():
+                    seen &= ~_blocked(centres[vi], samples, b0, b1, zb0, zb1)
+            side = np.sign((centres[vi, :2] - samples[:, :2]) @ n)
+            votes += float(side[seen].sum())
+            fallback += float(side.sum())
+        if votes == 0.0:
+            votes = fallback
+        if votes == 0.0:
+            votes = float((raw[:, :2].mean(axis=0) - samples[:, :2].mean(axis=0)) @ n)
+        out.append(w if votes >= 0 else _flipped(w))
+    return out
+
+
+def _blocked(c: np.ndarray, pts: np.ndarray, b0, b1, zb0: float, zb1: float) -> np.ndarray:
+    """(n,) bool: the segment from camera centre ``c`` (3,) to each point (n, 3) crosses wall b0-b1."""
+    d = pts[:, :2] - c[:2]
+    e = b1 - b0
+    denom = d[:, 0] * e[1] - d[:, 1] * e[0]
+    rel = b0 - c[:2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (rel[0] * e[1] - rel[1] * e[0]) / denom  # along camera -> point
+        r = (rel[0] * d[:, 1] - rel[1] * d[:, 0]) / denom  # along the other wall
+    z = c[2] + t * (pts[:, 2] - c[2])
+    return (np.abs(denom) > 1e-12) & (t > 0) & (t < 0.999) & (r >= 0) & (r <= 1) & (z >= zb0) & (z <= zb1)
 
 
 def _replace_end(w: Wall, which: str, p) -> Wall:
