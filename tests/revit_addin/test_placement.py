@@ -66,3 +66,39 @@ def test_an_opening_far_from_every_wall_is_refused_with_the_reason():
     assert host is None and why.startswith("centre is 0.800 m from its host wall a")
     host, _, _, why = placement.find_host(opening("x", (0, 0, 0)), {}, {}, 0.5)
     assert host is None and "no wall" in why
+
+
+def centrelines(walls, thickness):
+    return dict((w["id"], list(placement.location_line(w, thickness))) for w in walls)
+
+
+def test_room_seen_from_inside_closes_its_outside_corners():
+    walls = [wall("s", (0, 0), (4, 0), (0, 1)), wall("e", (4, 0), (4, 3), (-1, 0)),
+             wall("n", (4, 3), (0, 3), (0, -1)), wall("w", (0, 3), (0, 0), (1, 0))]
+    lines = centrelines(walls, 0.2)
+    joined = placement.join_corners(walls, lines, 0.25, 0.2)
+    assert close(lines["s"][0], (-0.1, -0.1)) and close(lines["s"][1], (4.1, -0.1))
+    assert close(lines["e"][0], (4.1, -0.1)) and close(lines["e"][1], (4.1, 3.1))
+    assert joined == {"s": ["w", "e"], "e": ["s", "n"], "n": ["e", "w"], "w": ["n", "s"]}
+
+
+def test_building_seen_from_outside_trims_the_overlap():
+    # Normals point out to the cameras: the bodies are inside, the centrelines overlap at corners.
+    walls = [wall("s", (0, 0), (4, 0), (0, -1)), wall("e", (4, 0), (4, 3), (1, 0))]
+    lines = centrelines(walls, 0.3)
+    placement.join_corners(walls, lines, 0.25, 0.3)
+    assert close(lines["s"][1], (3.85, 0.15)) and close(lines["e"][0], (3.85, 0.15))
+    assert close(lines["s"][0], (0, 0.15))  # a free end stays
+
+
+def test_no_join_for_collinear_walls_far_ends_or_a_wall_that_would_turn_round():
+    straight = [wall("a", (0, 0), (4, 0), (0, 1)), wall("b", (4.05, 0), (8, 0), (0, 1))]
+    lines = centrelines(straight, 0.2)
+    assert placement.join_corners(straight, lines, 0.25, 0.2) == {"a": [None, None], "b": [None, None]}
+    apart = [wall("a", (0, 0), (4, 0), (0, 1)), wall("b", (4.3, 0), (4.3, 3), (-1, 0))]
+    assert placement.join_corners(apart, centrelines(apart, 0.2), 0.25, 0.2)["a"] == [None, None]
+    # A 5 cm stub seen from outside would be trimmed past its own start: left as it is.
+    stub = [wall("stub", (3.95, 0), (4, 0), (0, -1)), wall("e", (4, 0), (4, 3), (1, 0))]
+    lines = centrelines(stub, 0.3)
+    joined = placement.join_corners(stub, lines, 0.25, 0.3)
+    assert joined["stub"] == [None, None] and close(lines["stub"][1], (4, 0.15))

@@ -55,8 +55,10 @@ def test_walls_are_on_the_centreline_in_feet_and_the_duplicate_is_recorded():
     assert plan["units"] == "ft"
     assert [w["id"] for w in plan["walls"]] == ["s", "e", "n", "w"]
     south, east = plan["walls"][0], plan["walls"][1]
-    assert close(south["start_ft"], (0.0, -0.1 * FT)) and close(south["end_ft"], (4 * FT, -0.1 * FT))
-    assert close(east["start_ft"], (4.1 * FT, 0.0)) and close(east["end_ft"], (4.1 * FT, 3 * FT))
+    # Centreline 0.1 m outside the face, ends joined at the centrelines' corners.
+    assert close(south["start_ft"], (-0.1 * FT, -0.1 * FT)) and close(south["end_ft"], (4.1 * FT, -0.1 * FT))
+    assert close(east["start_ft"], (4.1 * FT, -0.1 * FT)) and close(east["end_ft"], (4.1 * FT, 3.1 * FT))
+    assert south["joined_at"] == ["w", "e"] and east["joined_at"] == ["s", "n"]
     assert abs(south["height_ft"] - 2.7 * FT) < 1e-12 and south["base_offset_ft"] == 0.0
     assert south["wall_type"] == "Generic - 200mm"
     (removed,) = plan["removed_walls"]
@@ -127,3 +129,11 @@ def test_bad_options_are_refused():
         PlanOptions(keep="newest")
     with pytest.raises(ValueError):
         PlanOptions(host_tolerance_m=0)
+    with pytest.raises(ValueError):
+        PlanOptions(corner_tolerance_m=-1)
+
+
+def test_corner_joining_can_be_turned_off():
+    plan = build_plan(room(), PlanOptions(corner_tolerance_m=0, **OPTIONS))
+    south = plan["walls"][0]
+    assert close(south["start_ft"], (0.0, -0.1 * FT)) and south["joined_at"] == [None, None]

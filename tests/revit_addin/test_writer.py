@@ -18,7 +18,7 @@ def test_creates_walls_and_openings_in_one_committed_group(fake_revit):
     walls = doc.elements_of(db.Wall)
     assert len(walls) == 4 and not doc.IsModifiable
     south = walls[0].Location.Curve
-    assert abs(south.GetEndPoint(0).Y + 0.1 * FT) < 1e-9 and abs(south.GetEndPoint(1).X - 4 * FT) < 1e-9
+    assert abs(south.GetEndPoint(0).Y + 0.1 * FT) < 1e-9 and abs(south.GetEndPoint(1).X - 4.1 * FT) < 1e-9
     assert abs(walls[0].get_Parameter("WALL_USER_HEIGHT_PARAM").AsDouble() - 2.7 * FT) < 1e-9
     instances = dict((i.Name, i) for i in doc.elements_of(db.FamilyInstance))
     # win1 (1.2 x 1.0 m) fits no loaded type: a new one is made from the window family's type.

@@ -34,6 +34,11 @@ class PlanOptions(object):
     wall_thickness_m : float
         Thickness of the chosen Revit wall type, metres: the location line (centreline) is offset by
         half of it from the measured face, away from ``normal``.
+    corner_tolerance_m : float
+        Two walls whose face endpoints are within this distance, metres, and at least 30 degrees
+        apart meet at a corner: their location lines are extended or trimmed to the centrelines'
+        intersection (``placement.join_corners``); 0 turns it off. Not in the paper (which joins
+        nothing); 0.25 m is larger than the gap the face offset leaves at a 0.3 m wall's corner.
     level_elevation_m : float
         Elevation of the chosen Revit level, metres, same vertical datum as bim.json's z.
     wall_type_name : str or None
@@ -44,7 +49,8 @@ class PlanOptions(object):
 
     def __init__(self, duplicate_tolerance_m=0.1, duplicate_angle_deg=5.0, keep="longer",
                  host_tolerance_m=0.5, type_tolerance_m=0.05, wall_thickness_m=0.2,
-                 level_elevation_m=0.0, wall_type_name=None, door_types=None, window_types=None):
+                 level_elevation_m=0.0, wall_type_name=None, door_types=None, window_types=None,
+                 corner_tolerance_m=0.25):
         if keep not in KEEP_RULES:
             raise ValueError("keep must be one of %s, not %r" % (", ".join(KEEP_RULES), keep))
         for name, value in (("duplicate_tolerance_m", duplicate_tolerance_m),
@@ -54,14 +60,16 @@ class PlanOptions(object):
                 raise ValueError("%s must be > 0, not %r" % (name, value))
         if not 0 <= duplicate_angle_deg < 90:
             raise ValueError("duplicate_angle_deg must be in [0, 90), not %r" % (duplicate_angle_deg,))
-        if not wall_thickness_m >= 0:
-            raise ValueError("wall_thickness_m must be >= 0, not %r" % (wall_thickness_m,))
+        for name, value in (("wall_thickness_m", wall_thickness_m), ("corner_tolerance_m", corner_tolerance_m)):
+            if not value >= 0:
+                raise ValueError("%s must be >= 0, not %r" % (name, value))
         self.duplicate_tolerance_m = float(duplicate_tolerance_m)
         self.duplicate_angle_deg = float(duplicate_angle_deg)
         self.keep = keep
         self.host_tolerance_m = float(host_tolerance_m)
         self.type_tolerance_m = float(type_tolerance_m)
         self.wall_thickness_m = float(wall_thickness_m)
+        self.corner_tolerance_m = float(corner_tolerance_m)
         self.level_elevation_m = float(level_elevation_m)
         self.wall_type_name = wall_type_name
         self.door_types = list(door_types or [])
@@ -76,6 +84,7 @@ class PlanOptions(object):
             "host_tolerance_m": self.host_tolerance_m,
             "type_tolerance_m": self.type_tolerance_m,
             "wall_thickness_m": self.wall_thickness_m,
+            "corner_tolerance_m": self.corner_tolerance_m,
             "level_elevation_m": self.level_elevation_m,
             "wall_type_name": self.wall_type_name,
             "door_types": [_type_summary(t) for t in self.door_types],

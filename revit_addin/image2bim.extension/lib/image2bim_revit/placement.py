@@ -90,3 +90,86 @@ def find_host(opening, walls_by_id, replaced_by, tolerance_m):
         return None, via, distance, ("centre is %.3f m from %s %s (tolerance %.3f m)"
                                      % (distance, what, wall["id"], tolerance_m))
     return wall, via, distance, None
+
+
+def _line_intersection(p0, p1, q0, q1):
+    """Intersection of the infinite lines p0-p1 and q0-q1, or None when (nearly) parallel."""
+    dx, dy = p1[0] - p0[0], p1[1] - p0[1]
+    ex, ey = q1[0] - q0[0], q1[1] - q0[1]
+    cross = dx * ey - dy * ex
+    if abs(cross) <= 1e-12 * math.hypot(dx, dy) * math.hypot(ex, ey):
+        return None
+    s = ((q0[0] - p0[0]) * ey - (q0[1] - p0[1]) * ex) / cross
+    return (p0[0] + s * dx, p0[1] + s * dy)
+
+
+def _nearest_end(walls, grid, index, point, tolerance_m):
+    """``(distance, other wall index)`` of the closest face endpoint of another wall within
+    ``tolerance_m`` of ``point``, or None."""
+    cx, cy = int(math.floor(point[0] / tolerance_m)), int(math.floor(point[1] / tolerance_m))
+    best = None
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for other, other_end in grid.get((cx + dx, cy + dy), ()):
+                if other == index:
+                    continue
+                q = (walls[other]["start"], walls[other]["end"])[other_end]
+                d = math.hypot(q[0] - point[0], q[1] - point[1])
+                if d <= tolerance_m and (best is None or (d, other) < best):
+                    best = (d, other)
+    return best
+
+
+def join_corners(walls, lines, tolerance_m, thickness_m, min_angle_deg=30.0):
+    """Move location-line ends that meet at a corner onto the two centrelines' intersection.
+
+    Offsetting each face line by half the thickness leaves, where two walls meet, a notch (outside
+    corner of a room seen from inside) or an overlap (a building seen from outside) of half the
+    thickness. An end whose *face* endpoint lies within ``tolerance_m`` of another wall's face
+    endpoint, the two walls at least ``min_angle_deg`` apart, is moved onto the intersection of
+    the two centrelines, so both walls meet there and Revit joins them cleanly. The faces stay on
+    the measured lines (only their ends move along them), and no end moves by more than
+    ``thickness_m + tolerance_m`` or so far that its wall would turn round.
+
+    walls : the walls that will be created (bim.json dicts, metres)
+    lines : {wall id: [start, end]} centrelines, changed in place
+    Returns {wall id: [id joined at start or None, id joined at end or None]}.
+    """
+    joined = dict((w["id"], [None, None]) for w in walls)
+    if not tolerance_m > 0 or len(walls) < 2:
+        return joined
+    grid = {}
+    for index, wall in enumerate(walls):
+        for end, point in enumerate((wall["start"], wall["end"])):
+            cell = (int(math.floor(point[0] / tolerance_m)), int(math.floor(point[1] / tolerance_m)))
+            grid.setdefault(cell, []).append((index, end))
+    min_sin = math.sin(math.radians(min_angle_deg))
+    moves = []
+    for index, wall in enumerate(walls):
+        nearest = [_nearest_end(walls, grid, index, point, tolerance_m) for point in (wall["start"], wall["end"])]
+        for end in (0, 1):
+            best, rival = nearest[end], nearest[1 - end]
+            # A short wall may have both ends near the same wall: only the closer one meets it.
+            if best is None or (rival is not None and rival[1] == best[1] and (rival < best or (rival == best and end == 1))):
+                continue
+            other_wall = walls[best[1]]
+            a, b = lines[wall["id"]], lines[other_wall["id"]]
+            ax, ay = a[1][0] - a[0][0], a[1][1] - a[0][1]
+            bx, by = b[1][0] - b[0][0], b[1][1] - b[0][1]
+            if abs(ax * by - ay * bx) < min_sin * math.hypot(ax, ay) * math.hypot(bx, by):
+                continue
+            corner = _line_intersection(a[0], a[1], b[0], b[1])
+            if corner is None:
+                continue
+            current, fixed = a[end], a[1 - end]
+            if math.hypot(corner[0] - current[0], corner[1] - current[1]) > thickness_m + tolerance_m:
+                continue
+            if (corner[0] - fixed[0]) * (current[0] - fixed[0]) + (corner[1] - fixed[1]) * (current[1] - fixed[1]) <= 0:
+                continue
+            moves.append((wall["id"], end, corner, other_wall["id"]))
+    # Applied after the search so the input lines stay as given while it runs.
+    for wall_id, end, corner, other_id in moves:
+        lines[wall_id] = list(lines[wall_id])
+        lines[wall_id][end] = corner
+        joined[wall_id][end] = other_id
+    return joined

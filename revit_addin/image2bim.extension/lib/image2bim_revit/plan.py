@@ -6,8 +6,8 @@
 (``units.metres_to_feet``). Keys carry their unit (``_ft``, ``_m``, ``_deg``). Layout::
 
     {"plan_version": 1, "units": "ft", "options": {...}, "source": {...},
-     "walls": [{"id", "start_ft": [x, y], "end_ft": [x, y], "height_ft", "base_offset_ft",
-                "wall_type", "confidence"}],                  # on the location line (centreline)
+     "walls": [{"id", "start_ft": [x, y], "end_ft": [x, y], "joined_at": [id or None, id or None],
+                "height_ft", "base_offset_ft", "wall_type", "confidence"}],  # on the centreline
      "removed_walls": [{"id", "replaced_by", "reason", "reversed", "start_distance_m",
                         "end_distance_m", "angle_deg"}],
      "openings": [{"id", "kind": "door"|"window", "host", "host_via", "distance_to_host_m",
@@ -17,7 +17,9 @@
      "skipped": [{"id", "kind": "wall"|"door"|"window", "reason"}],
      "counts": {...}}
 
-Openings: the insertion point is the opening's centre projected onto the host's location line, at
+Walls: the face line moved by half the wall type's thickness along ``-normal``; ends that meet
+another wall's at a corner are moved onto the two centrelines' intersection (``joined_at`` names
+the wall met at start and at end). Openings: the insertion point is the opening's centre projected onto the host's location line, at
 the opening's bottom (centre z - height / 2). ``sill_height_ft`` is that bottom above the chosen
 level, the reference of Revit's Sill Height parameter (equal to "above the wall's base" when the
 wall sits on the level, base_offset 0).
@@ -48,13 +50,16 @@ def build_plan(doc, options):
 
     result = dedupe.remove_duplicate_walls(usable, options.duplicate_tolerance_m,
                                            options.duplicate_angle_deg, options.keep)
+    lines = dict((w["id"], placement.location_line(w, options.wall_thickness_m)) for w in result["kept"])
+    joined = placement.join_corners(result["kept"], lines, options.corner_tolerance_m, options.wall_thickness_m)
     walls = []
     for wall in result["kept"]:
-        start, end = placement.location_line(wall, options.wall_thickness_m)
+        start, end = lines[wall["id"]]
         walls.append({
             "id": wall["id"],
             "start_ft": _ft2(start),
             "end_ft": _ft2(end),
+            "joined_at": joined[wall["id"]],
             "height_ft": metres_to_feet(wall["height"]),
             "base_offset_ft": metres_to_feet(wall["base_z"] - options.level_elevation_m),
             "wall_type": options.wall_type_name,
@@ -66,7 +71,7 @@ def build_plan(doc, options):
     for kind, key, types in (("door", "doors", options.door_types),
                              ("window", "windows", options.window_types)):
         for opening in doc[key]:
-            planned = _plan_opening(opening, kind, types, kept_by_id, result["replaced_by"], options)
+            planned = _plan_opening(opening, kind, types, kept_by_id, lines, result["replaced_by"], options)
             if "reason" in planned:
                 skipped.append(planned)
             else:
@@ -93,12 +98,12 @@ def build_plan(doc, options):
     }
 
 
-def _plan_opening(opening, kind, types, kept_by_id, replaced_by, options):
+def _plan_opening(opening, kind, types, kept_by_id, lines, replaced_by, options):
     host, via, distance, why = placement.find_host(opening, kept_by_id, replaced_by,
                                                    options.host_tolerance_m)
     if host is None:
         return {"id": opening["id"], "kind": kind, "reason": why}
-    line_start, line_end = placement.location_line(host, options.wall_thickness_m)
+    line_start, line_end = lines[host["id"]]
     (x, y), _ = placement.project_onto_segment(opening["center"], line_start, line_end)
     bottom_m = opening["center"][2] - opening["height"] / 2.0
     chosen = families.choose_type(types, opening["width"], opening["height"], options.type_tolerance_m)
@@ -130,7 +135,7 @@ def rounded(value, digits=6):
     same algorithm on both), so the printed plan is byte-identical under either.
     """
     if isinstance(value, float):
-        out = float("%.*f" % (digits, value))
+        out = float(("%%.%df" % digits) % value)
         return 0.0 if out == 0 else out
     if isinstance(value, dict):
         return dict((k, rounded(v, digits)) for k, v in value.items())
