@@ -23,6 +23,7 @@ COMMANDS = [
     "validate",
     "evaluate",
     "models",
+    "serve",
 ]
 
 

@@ -1,0 +1,245 @@
+"""Jobs run outside the web process: a pool of worker processes (multiprocessing, spawn) fed by a queue.
+
+Each worker takes one job id at a time from the queue and runs ``run_job``: the pipeline into the
+job's ``work/`` folder, with a ``JobProgress`` that writes stage and progress to ``state.json``. The
+web process cancels a job by creating its ``cancel`` flag file; ``FlagEvent`` makes that file look
+like the ``threading.Event`` that ``image2bim.progress.Progress`` (and pycolmap's cancel watch)
+checks, so a running job stops at its next unit of work, with state ``cancelled``.
+
+Spawn (not fork) everywhere: the web process runs threads and an event loop, which fork would copy
+half-way; spawn also behaves the same on Windows, where the add-in's engine usually runs. A monitor
+thread restarts a worker that died (a crash in a native library) and marks its job failed.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import queue as queue_module
+import signal
+import threading
+import time
+import traceback
+from pathlib import Path
+
+from ..progress import Progress
+from .jobs import INTERRUPTED, JobStore, now_iso
+
+#: Rough share of a job's time per stage, for the overall progress 0..1 (poses dominates on CPU).
+STAGE_WEIGHTS = {"frames": 1.0, "segment": 6.0, "poses": 12.0, "cloud": 1.0, "nerf": 12.0, "orient": 1.5,
+                 "walls": 1.0, "openings": 1.5, "export": 1.0}
+
+
+class FlagEvent:
+    """A ``threading.Event`` look-alike over a flag file: set when the file exists (any process)."""
+
+    def __init__(self, path, poll_s: float = 0.1):
+        self.path = Path(path)
+        self.poll_s = poll_s
+
+    def is_set(self) -> bool:
+        return self.path.exists()
+
+    def set(self) -> None:
+        self.path.touch()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self.is_set():
+            left = None if deadline is None else deadline - time.monotonic()
+            if left is not None and left <= 0:
+                return False
+            time.sleep(self.poll_s if left is None else min(self.poll_s, left))
+        return True
+
+
+def planned_stages(masks: bool, backend: str) -> list[str]:
+    """Stage names in pipeline order (``image2bim.pipeline``), for the progress weights."""
+    names = ["frames"] + ([] if masks else ["segment"]) + ["poses", "nerf" if backend == "nerf" else "cloud"]
+    return names + ["orient", "walls", "openings", "export"]
+
+
+class JobProgress(Progress):
+    """Records the stage, the whole job's progress and a stage log in the job's state.json.
+
+    Writes at each stage start and end, and at most every ``min_interval_s`` seconds in between.
+    """
+
+    def __init__(self, store: JobStore, state, stages, cancel_event, min_interval_s: float = 0.25):
+        super().__init__(cancel_event)
+        self.store, self.state = store, state
+        total = sum(STAGE_WEIGHTS.get(s, 1.0) for s in stages)
+        self.offsets, acc = {}, 0.0
+        for s in stages:
+            self.offsets[s] = (acc / total, STAGE_WEIGHTS.get(s, 1.0) / total)
+            acc += STAGE_WEIGHTS.get(s, 1.0)
+        self.min_interval_s = min_interval_s
+        self._last_write = 0.0
+        self._stage_started = time.monotonic()
+
+    def _show(self, stage, fraction, message, start=False, end=False):
+        offset, weight = self.offsets.get(stage, (self.state.progress, 0.0))
+        self.state.stage = stage
+        self.state.progress = round(min(max(offset + weight * fraction, self.state.progress), 1.0), 4)
+        if start:
+            self._stage_started = time.monotonic()
+            self.state.messages.append(f"{stage}: started")
+        elif end:
+            seconds = time.monotonic() - self._stage_started
+            self.state.messages.append(f"{stage}: {message or 'done'} ({seconds:.1f} s)")
+        now = time.monotonic()
+        if start or end or now - self._last_write >= self.min_interval_s:
+            self._last_write = now
+            self.store.write(self.state)
+
+
+def result_summary(bim_path) -> dict:
+    """Counts and scale source of a finished job's bim.json (shown by ``GET /jobs/{id}``)."""
+    import json
+
+    doc = json.loads(Path(bim_path).read_text(encoding="utf-8"))
+    source = doc.get("source", {})
+    return {"walls": len(doc["walls"]), "doors": len(doc["doors"]), "windows": len(doc["windows"]),
+            "registered_images": source.get("registered_images"), "image_count": source.get("image_count"),
+            "scale": source.get("scale")}
+
+
+def run_job(store_root, job_id: str) -> str:
+    """Run one queued job to its end in this process; returns the final state name.
+
+    A job that is no longer queued (cancelled meanwhile, or already run) is left alone.
+    """
+    from ..errors import Cancelled, Image2BimError
+    from ..pipeline import choose_backend, run_pipeline
+    from .models import JobOptions, run_options
+
+    store = JobStore(store_root)
+    state = store.read(job_id)
+    if state.state != "queued":
+        return state.state
+    if store.is_cancelled(job_id):
+        state.state, state.finished = "cancelled", now_iso()
+        store.write(state)
+        return state.state
+    state.state, state.started, state.worker_pid = "running", now_iso(), os.getpid()
+    state.messages.append(f"running in worker process {os.getpid()}")
+    store.write(state)
+    try:
+        options = run_options(JobOptions(**state.options))
+        backend, _ = choose_backend(options.backend)
+        progress = JobProgress(store, state, planned_stages(state.masks is not None, backend),
+                               FlagEvent(store.cancel_flag(job_id)))
+        result = run_pipeline(state.images, store.work_dir(job_id), masks=state.masks, options=options,
+                              progress=progress)
+        state.summary = result_summary(result.bim_json)
+        state.summary["seconds"] = round(result.seconds, 2)
+        state.state, state.progress = "done", 1.0
+        state.messages.append(f"done in {result.seconds:.1f} s")
+    except Cancelled as exc:
+        state.state = "cancelled"
+        state.messages.append(str(exc))
+    except Image2BimError as exc:
+        state.state, state.error = "failed", str(exc)
+        state.messages.append(f"failed: {exc}")
+    except Exception as exc:  # a bug, not bad input: keep the traceback for the report
+        (store.job_dir(job_id) / "traceback.txt").write_text(traceback.format_exc(), encoding="utf-8")
+        state.state = "failed"
+        state.error = f"internal error: {type(exc).__name__}: {exc} (traceback.txt in the job folder)"
+        state.messages.append(state.error)
+    state.finished = now_iso()
+    store.write(state)
+    return state.state
+
+
+def worker_main(job_queue, store_root, parent_pid: int) -> None:
+    """A worker process: run queued job ids until a None arrives or the web process is gone."""
+    # Ctrl-C in the terminal reaches the whole process group; the web process decides when we stop.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    while True:
+        try:
+            job_id = job_queue.get(timeout=1.0)
+        except queue_module.Empty:
+            if os.getppid() != parent_pid:
+                return
+            continue
+        if job_id is None:
+            return
+        try:
+            run_job(store_root, job_id)
+        except Exception:  # the store itself failed (disk full?): the next job may still run
+            traceback.print_exc()
+
+
+class WorkerPool:
+    """``workers`` spawned processes over one queue of job ids; ``submit`` never blocks."""
+
+    def __init__(self, store: JobStore, workers: int = 1, monitor_s: float = 1.0):
+        self.store = store
+        self.workers = int(workers)
+        self.monitor_s = monitor_s
+        self._ctx = multiprocessing.get_context("spawn")
+        self.queue = self._ctx.Queue()
+        self.processes: list = []
+        self._stopping = threading.Event()
+        self._lock = threading.Lock()
+        self._monitor = None
+
+    def start(self) -> "WorkerPool":
+        with self._lock:
+            for _ in range(self.workers):
+                self.processes.append(self._spawn())
+        self._monitor = threading.Thread(target=self._watch, name="image2bim-worker-monitor", daemon=True)
+        self._monitor.start()
+        return self
+
+    def _spawn(self):
+        p = self._ctx.Process(target=worker_main, args=(self.queue, str(self.store.root), os.getpid()),
+                              name="image2bim-worker", daemon=True)
+        p.start()
+        return p
+
+    def submit(self, job_id: str) -> None:
+        self.queue.put(job_id)
+
+    def _jobs_of(self, pid):
+        return [s.id for s in self.store.list() if s.state == "running" and s.worker_pid == pid]
+
+    def _watch(self):
+        while not self._stopping.wait(self.monitor_s):
+            with self._lock:
+                for i, p in enumerate(self.processes):
+                    if p.is_alive() or self._stopping.is_set():
+                        continue
+                    for job_id in self._jobs_of(p.pid):
+                        self.store.fail(job_id, f"the worker process died (exit code {p.exitcode})")
+                    self.processes[i] = self._spawn()
+
+    def stop(self, timeout_s: float = 5.0) -> None:
+        """Ask the workers to finish; a job still running after ``timeout_s`` is stopped and marked
+        failed (interrupted). Queued jobs stay queued on disk and are requeued at the next start."""
+        self._stopping.set()
+        if self._monitor is not None:
+            self._monitor.join()
+        with self._lock:
+            # Drain queued ids first so idle workers see the None at once.
+            try:
+                while True:
+                    self.queue.get_nowait()
+            except (queue_module.Empty, OSError, ValueError):
+                pass
+            for _ in self.processes:
+                self.queue.put(None)
+            deadline = time.monotonic() + timeout_s
+            for p in self.processes:
+                p.join(max(0.0, deadline - time.monotonic()))
+            for p in self.processes:
+                if p.is_alive():
+                    p.terminate()
+                    p.join(5.0)
+                    for job_id in self._jobs_of(p.pid):
+                        self.store.fail(job_id, INTERRUPTED)
+            self.processes = []
+        # Dropping the queue releases its semaphores now, not in the resource tracker at exit.
+        job_queue, self.queue = self.queue, None
+        job_queue.close()
+        job_queue.join_thread()

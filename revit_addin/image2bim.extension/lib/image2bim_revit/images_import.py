@@ -1,0 +1,201 @@
+# -*- coding: utf-8 -*-
+"""The "Import from images" flow: the engine service builds bim.json from photos, then the same
+plan and writer as "Import from JSON" put it into Revit.
+
+``import_from_images(doc, ui, config, save_config, make_client=EngineClient)`` is what the button
+calls. Steps: engine URL (remembered) and health/schema check -> images folder, optional masks
+folder, optional door height and camera -> level, wall type, families (``choices``) -> post the job
+-> poll with a cancellable progress bar -> result, validated (``validation``) -> ``importer.
+import_document`` -> plan.png downloaded beside the other job files. Nothing here imports Revit.
+
+The ``ui`` is ``choices``' ``ui`` plus:
+  ``ask_text(title, default)`` -> text or None (cancelled);
+  ``pick_folder(title, folder)`` -> a folder or None (cancelled);
+  ``ask_yes_no(question)`` -> True / False;
+  ``progress(title)`` -> a context manager whose value has ``update(fraction, text)`` and a
+  ``cancelled`` attribute (pyRevit's ``forms.ProgressBar(cancellable=True)``).
+
+The engine options are those of ``image2bim run``: ``door_height`` (metres, fixes the scale) and
+``camera`` ("fx,fy,cx,cy" pixels). An engine started with ``--token`` needs the token: it is asked
+once and kept in the pyRevit user config (``engine_token``) with the URL (``engine_url``).
+"""
+from __future__ import division, print_function, unicode_literals
+
+import os
+import tempfile
+
+from . import choices, importer, validation, writer
+from .client import DEFAULT_URL, EngineClient, EngineError
+
+#: Keys of the pyRevit user config this flow keeps, besides ``choices.REMEMBERED_KEYS``.
+ENGINE_KEYS = ("engine_url", "engine_token", "images_folder", "masks_folder", "door_height", "camera")
+
+
+def load_engine_config(config):
+    remembered = {}
+    for key in ENGINE_KEYS:
+        value = config.get_option(key, None) if hasattr(config, "get_option") else getattr(config, key, None)
+        remembered[key] = value or None
+    return remembered
+
+
+def _store(config, values):
+    for key, value in values.items():
+        setattr(config, key, value if value is not None else "")
+
+
+def parse_door_height(text):
+    """Metres from the user's text; None for blank; ValueError with a message otherwise."""
+    text = (text or "").strip().replace(",", ".")
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError("Door height: expected metres such as 2.1, got %r" % text)
+    if not 0.5 <= value <= 5.0:
+        raise ValueError("Door height: %g m is not a door height (0.5 to 5 m)" % value)
+    return value
+
+
+def parse_camera(text):
+    """``"fx,fy,cx,cy"`` (pixels) normalised; None for blank; ValueError otherwise."""
+    text = (text or "").strip()
+    if not text:
+        return None
+    parts = [p.strip() for p in text.replace(";", ",").split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) != 4 or min(values) <= 0:
+        raise ValueError("Camera: expected four positive numbers fx,fy,cx,cy in pixels, got %r" % text)
+    return ",".join("%g" % v for v in values)
+
+
+def progress_text(job):
+    """The progress bar's text for a job state: stage and percentage."""
+    if job["state"] == "queued":
+        return "image2bim: waiting for the engine (queued)"
+    stage = job.get("stage") or "starting"
+    return "image2bim: %s (%d %%)" % (stage, int(round(100 * float(job.get("progress") or 0.0))))
+
+
+def import_from_images(doc, ui, config, save_config, make_client=EngineClient, download_dir=None,
+                       poll_s=0.5):
+    """The whole button. Returns None when the user backs out or the engine refuses before a job
+    runs; otherwise ``{"state", "job", ...}``: with ``state`` ``done`` also ``plan``, ``summary``,
+    ``plan_png`` (local copy or None) and ``plan_url``; ``failed`` and ``cancelled`` carry the job.
+
+    make_client(url, token) -> an ``EngineClient``; download_dir: where job files are saved
+    (default: the temp folder's ``image2bim``).
+    """
+    engine = load_engine_config(config)
+    url = ui.ask_text("image2bim engine URL", engine["engine_url"] or DEFAULT_URL)
+    if not url:
+        return None
+    url = url.strip()
+    client = make_client(url, engine["engine_token"])
+    try:
+        health = client.check_engine()
+        if health.get("token_required") and not engine["engine_token"]:
+            token = ui.ask_text("Token of the image2bim engine (image2bim serve --token)", "")
+            if not token:
+                return None
+            client = make_client(url, token)
+            engine["engine_token"] = token
+    except EngineError as exc:
+        ui.alert("%s" % exc)
+        return None
+    engine["engine_url"] = url
+
+    images = ui.pick_folder("Folder of photos (or frames) of the building", engine["images_folder"])
+    if not images:
+        return None
+    masks = None
+    if ui.ask_yes_no("Do you have label masks for these photos (one PNG per photo)? "
+                     "No: the engine segments the photos itself."):
+        masks = ui.pick_folder("Folder of label masks", engine["masks_folder"] or images)
+        if not masks:
+            return None
+    options = {}
+    for key, title, parse in (("door_height", "Door height in metres, for the scale (blank: unknown)",
+                               parse_door_height),
+                              ("camera", "Camera fx,fy,cx,cy in pixels (blank: estimate it)", parse_camera)):
+        text = ui.ask_text(title, engine[key] or "")
+        if text is None:
+            return None
+        try:
+            value = parse(text)
+        except ValueError as exc:
+            ui.alert("%s" % exc)
+            return None
+        if value is not None:
+            options[key] = value
+        engine[key] = text.strip() or None
+
+    remembered = choices.load_remembered(config)
+    picked = choices.gather_choices(ui, writer.collect_project_choices(doc), remembered)
+    if picked is None:
+        return None
+    engine.update(images_folder=images, masks_folder=masks)
+    _store(config, engine)
+    choices.store_remembered(config, choices.remembered_from(picked, images))
+    save_config()
+
+    try:
+        job = client.submit_folders(images, masks, options)
+        with ui.progress("image2bim: sending the job") as bar:
+            def on_progress(state):
+                bar.update(float(state.get("progress") or 0.0), progress_text(state))
+                return bool(bar.cancelled)
+
+            job = client.wait(job["id"], on_progress, poll_s=poll_s)
+        if job["state"] == "failed":
+            ui.alert("The engine could not build the model from %s:\n\n%s" % (images, job.get("error")))
+            return {"state": "failed", "job": job}
+        if job["state"] == "cancelled":
+            return {"state": "cancelled", "job": job}
+        bim = client.result(job["id"])
+    except EngineError as exc:
+        ui.alert("%s" % exc)
+        return None
+
+    issues = validation.validate_document(bim)
+    if issues:
+        ui.alert("The engine's bim.json for job %s is not valid (%d errors):\n%s"
+                 % (job["id"], len(issues), validation.format_issues(issues)))
+        return {"state": "invalid", "job": job, "issues": issues}
+    the_plan, summary = importer.import_document(doc, bim, picked)
+    folder = os.path.join(download_dir or os.path.join(tempfile.gettempdir(), "image2bim"), job["id"])
+    plan_png = None
+    try:
+        plan_png = client.download(job["id"], "plan.png", os.path.join(folder, "plan.png"))
+    except (EngineError, IOError, OSError):
+        plan_png = None  # the model is in Revit; a missing preview is no reason to fail
+    return {"state": "done", "job": job, "bim": bim, "plan": the_plan, "summary": summary,
+            "plan_png": plan_png, "plan_url": client.file_url(job["id"], "plan.png")}
+
+
+def format_result(result):
+    """Lines for the pyRevit output window (the plan link is separate: ``plan_link``)."""
+    job = result["job"]
+    if result["state"] == "failed":
+        return ["Job %s failed: %s" % (job["id"], job.get("error"))]
+    if result["state"] == "cancelled":
+        return ["Job %s was cancelled; nothing was imported." % job["id"]]
+    if result["state"] == "invalid":
+        return ["Job %s: the engine's bim.json is not valid; nothing was imported." % job["id"]]
+    lines = ["Engine job %s: %s" % (job["id"], job.get("images"))]
+    source = result["bim"].get("source", {})
+    lines.append("Photos registered: %s of %s" % (source.get("registered_images"), source.get("image_count")))
+    lines += importer.format_summary(result["plan"], result["summary"])
+    return lines
+
+
+def plan_link(result):
+    """``(href, label)`` of the job's plan view: the local copy when there is one, else the engine URL."""
+    path = result.get("plan_png")
+    if path:
+        return "file:///" + os.path.abspath(path).replace("\\", "/").lstrip("/"), "Plan view (plan.png)"
+    return result["plan_url"], "Plan view (plan.png, on the engine)"
