@@ -71,3 +71,24 @@ def test_higher_levels_damage_more():
     damage = {level: np.mean([(degrade_masks(m, level, np.random.default_rng(s)) != m).mean() for s in range(30)])
               for level in (0.1, 0.2, 0.3)}
     assert 0 < damage[0.1] < damage[0.2] < damage[0.3] < 0.2
+
+
+def test_degrade_mask_folder_is_repeatable_per_frame(tmp_path):
+    import cv2
+
+    from image2bim.errors import InputError
+    from image2bim.segment.noise import degrade_mask_folder
+
+    src = tmp_path / "masks"
+    src.mkdir()
+    for i in range(3):
+        cv2.imwrite(str(src / f"f{i}.png"), facade(120, 160, windows=3))
+    assert degrade_mask_folder(src, tmp_path / "a", 0.3, seed=5) == 3
+    degrade_mask_folder(src, tmp_path / "b", 0.3, seed=5)
+    a = [cv2.imread(str(tmp_path / "a" / f"f{i}.png"), cv2.IMREAD_UNCHANGED) for i in range(3)]
+    b = [cv2.imread(str(tmp_path / "b" / f"f{i}.png"), cv2.IMREAD_UNCHANGED) for i in range(3)]
+    assert all(np.array_equal(x, y) for x, y in zip(a, b)) and not np.array_equal(a[0], a[1])
+    degrade_mask_folder(src, tmp_path / "zero", 0.0)
+    assert np.array_equal(cv2.imread(str(tmp_path / "zero" / "f0.png"), cv2.IMREAD_UNCHANGED), facade(120, 160, 3))
+    with pytest.raises(InputError, match="no label masks"):
+        degrade_mask_folder(tmp_path / "a_missing", tmp_path / "c", 0.1)

@@ -15,6 +15,7 @@ hard, and 0 returns the mask unchanged:
 
 Classes other than wall, window and door (floor, ceiling) are left as they are. Pure functions:
 the input is never modified and the same ``rng`` state gives the same result.
+``degrade_mask_folder(src, dst, level, seed)`` does it to a folder of masks (what the bench needs).
 """
 
 from __future__ import annotations
@@ -107,3 +108,28 @@ def degrade_masks(mask: np.ndarray, level: float, rng: np.random.Generator) -> n
     out = miss_openings(mask, level, rng)
     out = jitter_boundaries(out, int(round(level * BOUNDARY_SHARE_PER_LEVEL * min(mask.shape))), rng)
     return add_false_blobs(out, int(rng.poisson(level * BLOBS_PER_LEVEL)), rng)
+
+
+def degrade_mask_folder(src, dst, level: float, seed: int = 0) -> int:
+    """Write a degraded copy of every label PNG of ``src`` into ``dst`` (same names); returns the count.
+
+    Frame ``i`` (sorted by name) uses ``np.random.default_rng([seed, i])``, so one frame's noise
+    does not depend on how many frames came before it and a rerun gives the same bytes.
+    """
+    from pathlib import Path
+
+    from ..atomic import atomic_path
+    from ..errors import InputError
+
+    src, dst = Path(src), Path(dst)
+    files = sorted(src.glob("*.png"))
+    if not files:
+        raise InputError(f"{src}: no label masks (*.png) to degrade")
+    dst.mkdir(parents=True, exist_ok=True)
+    for i, path in enumerate(files):
+        mask = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if mask is None or mask.ndim != 2:
+            raise InputError(f"{path}: not a single-channel label-id mask")
+        with atomic_path(dst / path.name) as tmp:
+            cv2.imwrite(str(tmp), degrade_masks(mask, level, np.random.default_rng([seed, i])))
+    return len(files)
