@@ -66,6 +66,34 @@ def test_one_failing_element_is_reported_and_the_rest_created(fake_revit):
     assert len(doc.elements_of(db.Wall)) == 4
 
 
+def test_an_opening_revit_deletes_at_commit_is_reported_and_the_rest_kept(fake_revit):
+    from image2bim_revit import writer
+    db = fake_revit.db
+    doc, choices = project(db)
+    doc_bim = room_bim()
+    # A 0.6 m wall piece with a 0.9 m door: Revit cannot cut it and deletes the door at commit.
+    doc_bim["walls"].append(wall("piece", (10, 10), (10.6, 10), (0, 1)))
+    doc_bim["doors"].append(opening("d2", "piece", (10.3, 10.0, 1.05), 0.9, 2.1))
+    summary = writer.apply_plan(doc, make_plan(doc_bim), choices)
+    assert summary["status"] == "committed"
+    assert summary["failed"] == [{"id": "d2", "kind": "door",
+                                  "error": "deleted by Revit at commit: Can't cut instance out of wall."}]
+    assert "d2" not in summary["element_ids"]
+    assert (summary["walls_created"], summary["doors_placed"], summary["windows_placed"]) == (5, 1, 2)
+    assert len(doc.elements_of(db.FamilyInstance)) == 3
+
+
+def test_an_error_revit_cannot_resolve_at_commit_rolls_everything_back(fake_revit):
+    from image2bim_revit import writer
+    db = fake_revit.db
+    doc, choices = project(db)
+    doc.fail_commit = True
+    summary = writer.apply_plan(doc, make_plan(room_bim()), choices)
+    assert summary["status"] == "rolled_back"
+    assert summary["error"] == "RuntimeError: transaction 'image2bim: walls' did not commit (status RolledBack)"
+    assert doc.elements_of(db.Wall) == [] and not doc.IsModifiable
+
+
 def test_a_missing_family_type_fails_those_openings_only(fake_revit):
     from image2bim_revit import writer
     db = fake_revit.db

@@ -12,7 +12,10 @@ Lengths are decimal feet, as in Revit. Rules enforced (the real API's):
 - ``ElementId`` has ``Value`` (Int64, Revit 2024+) and no ``IntegerValue``;
 - a wall whose location line overlaps an existing wall's posts the "walls overlap" warning, which
   a transaction's failures preprocessor may delete; what is left is in ``Document.shown_warnings``.
-Tests reach in through ``Document.fail_regenerate`` to make an unexpected error happen.
+- a door or window wider than its host wall posts an error at commit that the preprocessor may
+  resolve by deleting the instance; an error left unresolved rolls the transaction back.
+Tests reach in through ``Document.fail_regenerate`` and ``Document.fail_commit`` to make an
+unexpected error happen.
 """
 from __future__ import division, print_function, unicode_literals
 
@@ -318,6 +321,12 @@ class _Creation(object):
         instance.Location = LocationPoint(point)
         instance._set_param(BuiltInParameter.INSTANCE_SILL_HEIGHT_PARAM, point.Z - level.Elevation)
         self._doc._add(instance)
+        width = symbol.get_Parameter(BuiltInParameter.FAMILY_WIDTH_PARAM).AsDouble()
+        if isinstance(host, Wall) and width > host.Location.Curve.Length:
+            # Revit finds this at regeneration and offers to delete the instance.
+            self._doc._post(FailureMessage(FailureDefinitionId("cannot-cut"), FailureSeverity.Error,
+                                           "Can't cut instance out of wall.", [instance.Id],
+                                           [FailureResolutionType.DeleteElements]))
         return instance
 
 
@@ -330,6 +339,7 @@ class Document(object):
         self._pending = []
         self.shown_warnings = []
         self.fail_regenerate = False
+        self.fail_commit = False
         self.regenerate_count = 0
         self.Create = _Creation(self)
 
@@ -444,13 +454,20 @@ class Transaction(object):
 
     def Commit(self):
         self._require_started()
+        if self._doc.fail_commit:
+            self._doc._post(FailureMessage(FailureDefinitionId("unresolvable"), FailureSeverity.Error,
+                                           "An error Revit cannot resolve."))
         pending, self._doc._pending = self._doc._pending, []
         if pending and self._options.preprocessor is not None:
-            accessor = FailuresAccessor(pending)
+            accessor = FailuresAccessor(self._doc, pending)
             result = self._options.preprocessor.PreprocessFailures(accessor)
             _require(result in (FailureProcessingResult.Continue, FailureProcessingResult.ProceedWithCommit),
                      "unexpected FailureProcessingResult")
             pending = accessor.remaining()
+        if any(f.GetSeverity() == FailureSeverity.Error for f in pending):
+            # Errors left unresolved: in Revit the user gets a dialog and the transaction rolls back.
+            self.RollBack()
+            return self._status
         self._doc.shown_warnings.extend(f.GetDescriptionText() for f in pending)
         self._doc._transaction = None
         self._status = TransactionStatus.Committed
@@ -583,11 +600,29 @@ class BuiltInFailures(object):
         DuplicateInstances = FailureDefinitionId("df71228b-7a2c-4d8b-8e32-6a8bbc9f0a3c")
 
 
+class FailureResolutionType(object):
+    DeleteElements = "DeleteElements"
+    Default = "Default"
+
+
 class FailureMessage(object):
-    def __init__(self, definition_id, severity, text):
+    def __init__(self, definition_id, severity, text, failing_ids=(), resolutions=()):
         self._definition_id = definition_id
         self._severity = severity
         self._text = text
+        self._failing_ids = list(failing_ids)
+        self._resolutions = list(resolutions)
+        self._current = None
+
+    def GetFailingElementIds(self):
+        return list(self._failing_ids)
+
+    def HasResolutionOfType(self, resolution_type):
+        return resolution_type in self._resolutions
+
+    def SetCurrentResolutionType(self, resolution_type):
+        _require(resolution_type in self._resolutions, "the failure has no such resolution")
+        self._current = resolution_type
 
     def GetFailureDefinitionId(self):
         return self._definition_id
@@ -600,7 +635,8 @@ class FailureMessage(object):
 
 
 class FailuresAccessor(object):
-    def __init__(self, messages):
+    def __init__(self, doc, messages):
+        self._doc = doc
         self._messages = list(messages)
 
     def GetFailureMessages(self):
@@ -608,6 +644,14 @@ class FailuresAccessor(object):
 
     def DeleteWarning(self, message):
         _require(message.GetSeverity() == FailureSeverity.Warning, "DeleteWarning: not a warning")
+        self._messages.remove(message)
+
+    def ResolveFailure(self, message):
+        _require(message._current is not None, "ResolveFailure: no current resolution type set")
+        if message._current == FailureResolutionType.DeleteElements:
+            for element_id in message._failing_ids:
+                if self._doc.GetElement(element_id) is not None:
+                    self._doc.Delete(element_id)
         self._messages.remove(message)
 
     def remaining(self):

@@ -8,9 +8,10 @@ fake ``Autodesk.Revit.DB`` in sys.modules). Every function takes the Revit ``doc
 transaction, then an openings transaction (activate the family symbols, duplicate types of new
 sizes, place doors and windows, set their sill heights). Call it with no transaction open. Both
 transactions carry a failures preprocessor that deletes Revit's "walls overlap" warnings (measured
-walls that meet or overlap slightly are expected). One element that fails (a wall too short for
-Revit, a door that does not fit its wall) is recorded in the summary and the rest goes on; any
-other error rolls the whole group back, so the document is left as it was.
+walls that meet or overlap slightly are expected) and lets Revit delete an element whose error
+it can resolve that way. One element that fails (a wall too short for Revit, a door that does not
+fit its wall) is recorded in the summary and the rest goes on; any other error rolls the whole
+group back, so the document is left as it was.
 """
 from __future__ import division, print_function, unicode_literals
 
@@ -97,25 +98,42 @@ def collect_project_choices(doc):
     return result
 
 
-def _make_overlap_preprocessor(DB, counter):
+def _make_preprocessor(DB, state):
+    """The failures preprocessor of both transactions.
+
+    Deletes "walls overlap" warnings (measured walls that meet or overlap slightly are expected)
+    and resolves errors that Revit can resolve by deleting the failing elements (a door that
+    cannot cut its wall), recording them in ``state["deleted"]`` as ``(element id ints, text)``,
+    so one element's failure at commit does not roll back the whole transaction.
+    """
     # A .NET interface can only be subclassed once DB is imported, so the class is made here.
-    class DeleteWallOverlapWarnings(DB.IFailuresPreprocessor):
+    class ImportFailuresPreprocessor(DB.IFailuresPreprocessor):
         def PreprocessFailures(self, failures_accessor):
             overlap = DB.BuiltInFailures.OverlapFailures.WallsOverlap.Guid
+            delete = DB.FailureResolutionType.DeleteElements
+            resolved = False
             for message in failures_accessor.GetFailureMessages():
-                if (message.GetSeverity() == DB.FailureSeverity.Warning
-                        and message.GetFailureDefinitionId().Guid == overlap):
+                severity = message.GetSeverity()
+                if severity == DB.FailureSeverity.Warning and message.GetFailureDefinitionId().Guid == overlap:
                     failures_accessor.DeleteWarning(message)
-                    counter[0] += 1
+                    state["warnings_deleted"] += 1
+                elif severity == DB.FailureSeverity.Error and message.HasResolutionOfType(delete):
+                    state["deleted"].append(([element_id_value(i) for i in message.GetFailingElementIds()],
+                                             message.GetDescriptionText()))
+                    message.SetCurrentResolutionType(delete)
+                    failures_accessor.ResolveFailure(message)
+                    resolved = True
+            if resolved:
+                return DB.FailureProcessingResult.ProceedWithCommit
             return DB.FailureProcessingResult.Continue
 
-    return DeleteWallOverlapWarnings()
+    return ImportFailuresPreprocessor()
 
 
-def _run_transaction(doc, DB, name, body, counter):
+def _run_transaction(doc, DB, name, body, state):
     transaction = DB.Transaction(doc, name)
     options = transaction.GetFailureHandlingOptions()
-    options.SetFailuresPreprocessor(_make_overlap_preprocessor(DB, counter))
+    options.SetFailuresPreprocessor(_make_preprocessor(DB, state))
     transaction.SetFailureHandlingOptions(options)
     transaction.Start()
     try:
@@ -127,6 +145,23 @@ def _run_transaction(doc, DB, name, body, counter):
         raise
     if status != DB.TransactionStatus.Committed:
         raise RuntimeError("transaction '%s' did not commit (status %s)" % (name, status))
+
+
+def _forget_deleted(state, plan, walls, summary):
+    """Elements Revit deleted at commit to resolve an error: failed, not created."""
+    by_element = dict((v, k) for k, v in summary["element_ids"].items())
+    kinds = dict((w["id"], "wall") for w in plan["walls"])
+    kinds.update((o["id"], o["kind"]) for o in plan["openings"])
+    for element_ids, text in state["deleted"]:
+        for value in element_ids:
+            plan_id = by_element.get(value)
+            if plan_id is None or plan_id not in summary["element_ids"]:
+                continue
+            del summary["element_ids"][plan_id]
+            walls.pop(plan_id, None)
+            summary["failed"].append({"id": plan_id, "kind": kinds[plan_id],
+                                      "error": "deleted by Revit at commit: %s" % text})
+    state["deleted"] = []
 
 
 class _Unavailable(object):
@@ -158,16 +193,18 @@ def apply_plan(doc, plan, choices):
 
     summary = {"status": None, "error": None, "failed": [], "types_created": [], "element_ids": {},
                "duplicates_removed": len(plan["removed_walls"]), "skipped": list(plan["skipped"])}
-    counter = [0]
+    state = {"warnings_deleted": 0, "deleted": []}
     walls = {}
     group = DB.TransactionGroup(doc, "image2bim: import")
     group.Start()
     try:
         _run_transaction(doc, DB, "image2bim: walls",
-                         lambda: _create_walls(doc, DB, plan, choices, walls, summary), counter)
+                         lambda: _create_walls(doc, DB, plan, choices, walls, summary), state)
+        _forget_deleted(state, plan, walls, summary)
         _run_transaction(doc, DB, "image2bim: doors and windows",
                          lambda: _place_openings(doc, DB, StructuralType, plan, choices, walls, summary),
-                         counter)
+                         state)
+        _forget_deleted(state, plan, walls, summary)
     except Exception as exc:
         group.RollBack()
         summary.update(status="rolled_back", error=_error_text(exc), element_ids={}, types_created=[],
@@ -177,7 +214,7 @@ def apply_plan(doc, plan, choices):
     kinds = dict((w["id"], "wall") for w in plan["walls"])
     kinds.update((o["id"], o["kind"]) for o in plan["openings"])
     created = [kinds[i] for i in summary["element_ids"]]
-    summary.update(status="committed", warnings_deleted=counter[0], walls_created=created.count("wall"),
+    summary.update(status="committed", warnings_deleted=state["warnings_deleted"], walls_created=created.count("wall"),
                    doors_placed=created.count("door"), windows_placed=created.count("window"))
     return summary
 
