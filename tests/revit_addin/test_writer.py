@@ -122,6 +122,26 @@ def test_an_unexpected_error_rolls_everything_back(fake_revit):
     assert not doc.IsModifiable
 
 
+def test_a_type_whose_size_cannot_be_set_is_reported_and_removed(fake_revit):
+    from image2bim_revit import writer
+    db = fake_revit.db
+    doc, choices = project(db)
+    base = choices["window_symbols"][0]
+    duplicate = base.Duplicate
+
+    def duplicate_with_locked_width(name):
+        new = duplicate(name)
+        new._set_param(db.BuiltInParameter.FAMILY_WIDTH_PARAM, 3.0, read_only=True)
+        return new
+
+    base.Duplicate = duplicate_with_locked_width
+    summary = writer.apply_plan(doc, make_plan(room_bim()), choices)
+    assert summary["failed"] == [{"id": "win1", "kind": "window",
+                                  "error": "type '0915 x 1220mm' has no writable width parameter"}]
+    assert summary["types_created"] == [] and summary["windows_placed"] == 1
+    assert [s.Name for s in doc.elements_of(db.FamilySymbol)] == ["0915 x 2134mm", "0915 x 1220mm"]
+
+
 def test_a_new_type_already_made_by_an_earlier_import_is_reused(fake_revit):
     from image2bim_revit import writer
     db = fake_revit.db

@@ -267,6 +267,8 @@ def _resolve_types(doc, DB, plan, choices, summary):
 
 
 def _duplicate_type(doc, DB, base, wanted, summary):
+    """A new type of the measured size made from ``base``, or an ``_Unavailable`` (nothing left)."""
+    new = None
     try:
         new = base.Duplicate(wanted["name"])
         for names, value in ((_WIDTH_PARAMS, wanted["width_ft"]), (_HEIGHT_PARAMS, wanted["height_ft"])):
@@ -277,6 +279,8 @@ def _duplicate_type(doc, DB, base, wanted, summary):
                     element_name(base), "width" if names is _WIDTH_PARAMS else "height"))
             param.Set(float(value))
     except Exception as exc:
+        if new is not None:
+            doc.Delete(new.Id)
         return _Unavailable("could not make type '%s': %s" % (wanted["name"], _error_text(exc)))
     summary["types_created"].append(wanted["name"])
     return new
