@@ -113,3 +113,13 @@ def test_a_file_that_is_not_json_exits_2_under_both(tmpdir):
         code, out, err = dry_run(python, path)
         assert code == 2 and out == b""
         assert err.startswith(("dry_run: %s: not valid JSON (" % path).encode("utf-8")), err
+
+
+def test_loaded_types_can_be_given_on_the_command_line(tmpdir):
+    path = write_room(str(tmpdir))
+    code, out, err = dry_run(sys.executable, path, "--window-type", "Fixed 1000=1.0x1.2")
+    assert code == 0, err
+    family_type = json.loads(out.decode("utf-8"))["openings"][0]["family_type"]
+    assert (family_type["action"], family_type["name"]) == ("use", "Fixed 1000")
+    code, _, err = dry_run(sys.executable, path, "--window-type", "Fixed=1.0")
+    assert code == 2 and b"expected NAME=WIDTHxHEIGHT" in err
