@@ -7,7 +7,11 @@ to create (feet, on the location line), the duplicates removed and why, the door
 host wall and insertion point, and everything skipped and why (see ``image2bim_revit.plan``).
 
 Exit codes: 0 plan printed; 2 the file is unreadable or invalid (the message, naming the file and
-listing each error, goes to stderr); 1 bad command-line arguments.
+listing each error, goes to stderr), or the command line is wrong (argparse's usage message).
+
+Options: ``--wall-thickness M`` (the Revit wall type's, default 0.2), ``--level-elevation M``,
+``--door-type NAME=WxH`` and ``--window-type NAME=WxH`` (loaded types, metres, repeatable; without
+them every opening gets a new type of its measured size), ``--keep longer|confidence``.
 """
 from __future__ import division, print_function, unicode_literals
 

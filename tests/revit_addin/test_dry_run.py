@@ -58,7 +58,7 @@ def test_prints_the_plan_with_the_wall_type_thickness(tmpdir):
     assert out.endswith(b"}\n") and b" \n" not in out
 
 
-def test_bad_arguments_exit_1_or_argparse_2_not_a_traceback(tmpdir):
+def test_bad_arguments_exit_2_without_a_traceback(tmpdir):
     path = write_room(str(tmpdir))
     code, _, err = dry_run(sys.executable, path, "--wall-thickness", "-1")
     assert code == 2 and b"--wall-thickness must be >= 0" in err and b"Traceback" not in err
