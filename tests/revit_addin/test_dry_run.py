@@ -17,8 +17,8 @@ REPO = os.path.dirname(os.path.dirname(HERE))
 DRY_RUN = os.path.join(REPO, "revit_addin", "dry_run.py")
 EXAMPLES = os.path.join(REPO, "shared_schema", "examples")
 FT = 1 / 0.3048
-INVALID = ["invalid_nan_height.json", "invalid_infinite_coordinate.json", "invalid_unknown_host_wall.json",
-           "invalid_duplicate_id.json", "invalid_zero_length_wall.json", "invalid_normal_not_unit.json",
+# One per kind of check (non-finite number, semantic, schema); the validator tests cover every rule.
+INVALID = ["invalid_nan_height.json", "invalid_unknown_host_wall.json", "invalid_normal_not_unit.json",
            "invalid_unknown_field_wall.json", "invalid_missing_walls.json"]
 
 
