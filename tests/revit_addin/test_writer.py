@@ -35,6 +35,8 @@ def test_creates_walls_and_openings_in_one_committed_group(fake_revit):
     # Element ids come from ElementId.Value (the fake has no IntegerValue, like Revit 2024+).
     assert summary["element_ids"]["s"] == walls[0].Id.Value
     assert sorted(summary["element_ids"]) == ["d1", "e", "n", "s", "w", "win1", "win2"]
+    assert doc.group_history == [("image2bim: import", "Committed", [("image2bim: walls", "Committed"),
+                                                                   ("image2bim: doors and windows", "Committed")])]
 
 
 def test_overlap_warnings_are_deleted_by_the_preprocessor(fake_revit):
@@ -119,6 +121,8 @@ def test_an_unexpected_error_rolls_everything_back(fake_revit):
     assert summary["walls_created"] == 0 and summary["element_ids"] == {}
     assert len(doc._elements) == before and doc.elements_of(db.Wall) == []
     assert not choices["door_symbols"][0].IsActive  # the activation was undone too
+    assert doc.group_history == [("image2bim: import", "RolledBack", [("image2bim: walls", "Committed"),
+                                                                    ("image2bim: doors and windows", "RolledBack")])]
     assert not doc.IsModifiable
 
 

@@ -338,6 +338,7 @@ class Document(object):
         self._transaction = None
         self._pending = []
         self.shown_warnings = []
+        self.group_history = []  # (group name, final status, [(transaction name, status)])
         self.fail_regenerate = False
         self.fail_commit = False
         self.regenerate_count = 0
@@ -522,6 +523,7 @@ class TransactionGroup(object):
             raise InvalidOperationException("A transaction inside the group is still open.")
         del _GROUPS[id(self._doc)]
         self._status = status
+        self._doc.group_history.append((self.name, status, [(t.name, t.GetStatus()) for t in self._transactions]))
         return status
 
     def Assimilate(self):
