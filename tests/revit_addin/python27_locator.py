@@ -31,6 +31,8 @@ def find_python27():
 
 def run(argv, cwd=None):
     """``(returncode, stdout bytes, stderr bytes)`` of a command."""
-    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=cwd)
+    # Python 2 would otherwise leave .pyc files beside the add-in's sources.
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE=str("1"))
+    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=cwd, env=env)
     out, err = process.communicate()
     return process.returncode, out, err
