@@ -8,7 +8,11 @@ class PyRevitUi(object):
 
     def pick_file(self, title, folder):
         from pyrevit import forms
-        return forms.pick_file(file_ext="json", init_dir=folder or "", title=title)
+        try:
+            return forms.pick_file(file_ext="json", init_dir=folder or "", title=title)
+        except TypeError:
+            # pyRevit before 4.8 has no ``title`` argument.
+            return forms.pick_file(file_ext="json", init_dir=folder or "")
 
     def choose(self, title, names, default):
         from pyrevit import forms
