@@ -67,7 +67,8 @@ def export_bim(ws: Workspace, run_info: dict | None = None, progress: Progress |
     """Write ``bim.json`` (validated first), ``plan.png`` and ``report.json``; see the module docstring."""
     t0 = time.perf_counter()
     progress = progress or Progress()
-    run_info = dict(run_info or {})
+    # Paths and the like become strings now, so report.json cannot fail after bim.json is written.
+    run_info = json.loads(json.dumps(run_info or {}, default=str))
     required = [ws.walls_json, ws.openings_json, ws.alignment_json, ws.frames_json, ws.poses_json]
     for path in required:
         if not path.exists():
