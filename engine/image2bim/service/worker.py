@@ -124,6 +124,7 @@ def run_job(store_root, job_id: str) -> str:
     state.state, state.started, state.worker_pid = "running", now_iso(), os.getpid()
     state.messages.append(f"running in worker process {os.getpid()}")
     store.write(state)
+    progress = None
     try:
         options = run_options(JobOptions(**state.options))
         backend, _ = choose_backend(options.backend)
@@ -138,14 +139,20 @@ def run_job(store_root, job_id: str) -> str:
     except Cancelled as exc:
         state.state = "cancelled"
         state.messages.append(str(exc))
-    except Image2BimError as exc:
-        state.state, state.error = "failed", str(exc)
-        state.messages.append(f"failed: {exc}")
-    except Exception as exc:  # a bug, not bad input: keep the traceback for the report
-        (store.job_dir(job_id) / "traceback.txt").write_text(traceback.format_exc(), encoding="utf-8")
-        state.state = "failed"
-        state.error = f"internal error: {type(exc).__name__}: {exc} (traceback.txt in the job folder)"
-        state.messages.append(state.error)
+    except Exception as exc:
+        if store.is_cancelled(job_id):
+            # A library stopped by the cancel request may raise its own error (pycolmap: InterruptedError).
+            stage = progress.stage_name if progress is not None else ""
+            state.state = "cancelled"
+            state.messages.append(f"cancelled during {stage or 'start-up'}")
+        elif isinstance(exc, Image2BimError):
+            state.state, state.error = "failed", str(exc)
+            state.messages.append(f"failed: {exc}")
+        else:  # a bug, not bad input: keep the traceback for the report
+            (store.job_dir(job_id) / "traceback.txt").write_text(traceback.format_exc(), encoding="utf-8")
+            state.state = "failed"
+            state.error = f"internal error: {type(exc).__name__}: {exc} (traceback.txt in the job folder)"
+            state.messages.append(state.error)
     state.finished = now_iso()
     store.write(state)
     return state.state
@@ -214,7 +221,7 @@ class WorkerPool:
                         self.store.fail(job_id, f"the worker process died (exit code {p.exitcode})")
                     self.processes[i] = self._spawn()
 
-    def stop(self, timeout_s: float = 5.0) -> None:
+    def stop(self, timeout_s: float = 2.0) -> None:
         """Ask the workers to finish; a job still running after ``timeout_s`` is stopped and marked
         failed (interrupted). Queued jobs stay queued on disk and are requeued at the next start."""
         self._stopping.set()
