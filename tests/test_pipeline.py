@@ -1,0 +1,79 @@
+"""The whole engine on one small rendered room: images and true masks in, a schema-valid bim.json out.
+
+The stage tests check each stage's accuracy; this one checks that the chain holds together, that a
+second run does no work, and that the run command fails cleanly on bad input.
+"""
+
+import json
+import shutil
+
+import pytest
+
+from image2bim.cli import main
+from image2bim.evaluate import evaluate
+from image2bim.options import PosesOptions, RunOptions
+from image2bim.pipeline import run_pipeline
+from image2bim.schema import load_bim, validate_document
+
+STAGES = ["frames", "poses", "cloud", "orient", "walls", "openings", "export"]
+
+
+@pytest.fixture(scope="module")
+def room_run(small_room_sfm, tmp_path_factory):
+    """The pipeline run into a copy of the shared workspace, so poses are reused, not recomputed."""
+    scene = small_room_sfm.scene
+    out = tmp_path_factory.mktemp("pipeline") / "ws"
+    shutil.copytree(small_room_sfm.ws.root, out)
+    door_height = json.loads((scene.out_dir / "scene.json").read_text())["door_height_m"]
+    options = RunOptions(poses=small_room_sfm.options)
+    from dataclasses import replace
+
+    options = replace(options, orient=replace(options.orient, door_height_m=door_height))
+    first = run_pipeline(scene.out_dir / "images", out, masks=scene.out_dir / "masks", options=options)
+    second = run_pipeline(scene.out_dir / "images", out, masks=scene.out_dir / "masks", options=options)
+    return scene, first, second
+
+
+@pytest.mark.slow
+def test_every_stage_runs_in_order_and_writes_a_valid_bim_json(room_run):
+    scene, first, _ = room_run
+    assert [s.name for s in first.stages] == STAGES
+    doc = json.loads(first.bim_json.read_text())
+    assert validate_document(doc) == []
+    assert doc["source"]["scale"]["method"] == "door_height"
+    assert doc["source"]["registered_images"] >= 18 and doc["source"]["image_count"] == 20
+    for name in ("report.json", "plan.png", "cloud.ply", "alignment.json"):
+        assert (first.workspace.root / name).stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_the_small_room_is_recovered(room_run):
+    scene, first, _ = room_run
+    metrics = evaluate(load_bim(first.bim_json), load_bim(scene.out_dir / "gt_bim.json"))
+    # A 20-frame 320x240 walk is far below the bench's scenes; these bounds catch a broken chain.
+    assert metrics.walls.matched == metrics.walls.true == 4
+    assert metrics.area.iou > 0.9
+    assert metrics.windows.found == metrics.windows.true and metrics.doors.found == metrics.doors.true
+
+
+@pytest.mark.slow
+def test_a_second_run_skips_every_stage(room_run):
+    _, first, second = room_run
+    assert [s.skipped for s in second.stages] == [True] * len(STAGES)
+    assert second.bim_json.read_bytes() == first.bim_json.read_bytes()
+
+
+def test_run_on_an_empty_folder_fails_with_the_folder_named(tmp_path, capsys):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    code = main(["run", str(empty), "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert str(empty) in err and "image" in err
+    assert not (tmp_path / "out" / "bim.json").exists()
+
+
+def test_run_refuses_a_malformed_camera(tmp_path, capsys):
+    code = main(["run", str(tmp_path), "--out", str(tmp_path / "out"), "--camera", "500,500,320"])
+    assert code == 2
+    assert "--camera" in capsys.readouterr().err
