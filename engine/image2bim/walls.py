@@ -17,22 +17,28 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
    down-sampling (0.01 m), both open3d;
 2. repeated RANSAC planes (open3d ``segment_plane``, 0.3 m, 1000 iterations) until ``max_walls``
    tries or fewer than 100 points remain; planes more than ``max_normal_z`` off vertical are not
-   walls. The 0.3 m band is far too coarse for a face measured to a centimetre, so each plane is
-   refitted as a vertical face by least squares on bands that shrink to ``face_distance_m``;
-   only the points within that band belong to the wall (so the ends of the walls across a corner
-   are not eaten by the 0.3 m band);
+   walls. The 0.3 m band is far too coarse for a face measured to a centimetre and may straddle
+   two walls at a corner, so a second RANSAC at ``face_distance_m`` on its inliers picks the one
+   face, which is refitted as a vertical plane by least squares on the points within
+   ``face_distance_m``; only those belong to the wall and leave the pool (so the ends of the
+   walls across a corner are not eaten by the 0.3 m band);
 3. a face's points are split along the line where they leave a gap wider than ``max_gap_m``, so
    collinear walls become separate walls; each piece is refitted;
 4. near-duplicate faces (within ``merge_angle_deg`` and ``merge_distance_m``, overlapping) are
    merged, as the paper's Revit step does (0.1 m, 5 degrees);
 5. per wall: the face line's ends are the extreme projections of its points on the line (the
-   paper's PCA line; ``end_percentile`` for robust ends), base and height from its points' z
-   (``height_percentile``), the normal toward the cameras whose view holds the wall, confidence =
-   inlier support x mean label confidence;
-6. the plan is tidied: a wall end within ``corner_snap_m`` of the intersection with a
+   paper's PCA line; ``end_percentile`` for robust ends), extended over wall points on the face
+   that the outlier filter dropped where a sparse cloud thins out (``end_extend_step_m``); base
+   and height from its points' z (``height_percentile``); faces lower than
+   ``min_wall_height_m`` (parapets) are dropped; confidence = inlier support x mean label
+   confidence;
+6. the normal is turned toward the cameras that see the face: in their image, in front, and
+   not hidden behind another wall (a drone across the building has the far walls in its image);
+7. the plan is tidied: a wall end within ``corner_snap_m`` of the intersection with a
    non-parallel neighbour moves to that intersection, because sparse points thin out at corners
    and the footprint must close.
 
+Without a metric scale (orient "unscaled") every metre option applies to reconstruction units.
 Ids ``w0, w1, ...`` go counter-clockwise around the middle of the walls, starting at -x.
 ``load_walls(ws)`` reads the file back as ``Wall`` objects.
 """
