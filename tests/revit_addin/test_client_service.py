@@ -100,6 +100,7 @@ def room_ui(service, **kw):
                       door_height="%g" % scene.door_height_m, camera=scene.camera_arg, **kw)
 
 
+@pytest.mark.slow  # the one real pipeline job of the service tests (~20-40 s)
 def test_the_button_flow_imports_the_room_from_its_photos(service, fake_revit, tmp_path):
     doc, _ = project(fake_revit.db)
     ui, config, saved = room_ui(service), Config(), []

@@ -57,6 +57,7 @@ def test_a_wrong_or_missing_token_is_refused(service):
         EngineClient(service.url, token="wrong").jobs()
 
 
+@pytest.mark.slow  # runs the one real job when no earlier module did
 def test_the_finished_job_has_its_result_files_and_summary(service, client, done_job):
     job = client.job(done_job)
     assert job["state"] == "done" and job["progress"] == 1.0 and job["error"] is None
@@ -222,6 +223,22 @@ def test_unknown_jobs_are_404(service, client):
     assert requests.delete(service.url + "/jobs/20990101-000000-abcdef", headers=HEADERS).status_code == 404
 
 
+def test_a_worker_that_dies_fails_its_job_and_is_replaced(client, tmp_path):
+    import os
+    import signal
+
+    scene = room_scene()
+    job = client.submit(str(scene.out_dir / "images"), str(scene.out_dir / "masks"), room_options(scene))
+    job = wait_for(client, job["id"], lambda j: j["state"] == "running" and j["worker_pid"])
+    os.kill(job["worker_pid"], signal.SIGKILL)  # the worker this service spawned for this job
+    job = wait_final(client, job["id"], timeout_s=30)
+    assert job["state"] == "failed" and job["error"] == "the worker process died (exit code -9)"
+    (tmp_path / "images").mkdir()
+    after = wait_final(client, client.submit(str(tmp_path / "images"))["id"], timeout_s=60)
+    assert after["state"] == "failed" and after["worker_pid"] != job["worker_pid"]
+
+
+@pytest.mark.slow  # two services, one stopped with a job running (last test: it stops the module's service)
 def test_a_restarted_service_keeps_finished_jobs_and_fails_interrupted_ones(service, client, done_job):
     scene = room_scene()
     before = client.result(done_job)

@@ -81,5 +81,6 @@ def serve(settings: Settings) -> None:
     """Run the service in this process until Ctrl-C (uvicorn; one web process, jobs in workers)."""
     import uvicorn
 
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info",
+    # No access log: the add-in polls twice a second, which would bury the job messages.
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info", access_log=False,
                 timeout_graceful_shutdown=10)

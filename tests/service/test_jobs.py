@@ -1,0 +1,165 @@
+"""The job store on disk, upload unpacking, input checks, and running one job in-process (worker.run_job)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import zipfile
+
+import pytest
+
+from image2bim.errors import InputError
+from image2bim.service.jobs import INTERRUPTED, JobStore, check_input_path, extract_upload, valid_job_id
+from image2bim.service.worker import FlagEvent, JobProgress, planned_stages, run_job
+
+
+@pytest.fixture
+def store(tmp_path):
+    return JobStore(tmp_path / "svc").create_dirs()
+
+
+def test_a_job_is_a_folder_with_an_atomic_state(store, tmp_path):
+    state = store.create(str(tmp_path), None, {"door_height": 2.1})
+    assert valid_job_id(state.id) and state.state == "queued"
+    on_disk = json.loads((store.jobs_dir / state.id / "state.json").read_text())
+    assert on_disk["state"] == "queued" and on_disk["options"] == {"door_height": 2.1}
+    assert [s.id for s in store.list()] == [state.id]
+    assert list(store.incoming.iterdir()) == []
+    # Leftovers of a write (state.*.tmp.json) or stray folders are not jobs.
+    (store.jobs_dir / "not-a-job").mkdir()
+    assert [s.id for s in store.list()] == [state.id]
+
+
+def test_an_upload_that_fails_leaves_no_job(store):
+    def broken(input_dir):
+        raise InputError("upload: boom")
+
+    with pytest.raises(InputError):
+        store.create(None, None, {}, upload=broken)
+    assert store.list() == [] and list(store.incoming.iterdir()) == []
+
+
+def test_cancel_flags_a_running_job_and_finishes_a_queued_one(store, tmp_path):
+    queued = store.create(str(tmp_path), None, {})
+    assert store.cancel(queued.id).state == "cancelled" and store.is_cancelled(queued.id)
+    running = store.create(str(tmp_path), None, {})
+    state = store.read(running.id)
+    state.state = "running"
+    store.write(state)
+    assert store.cancel(running.id).state == "running" and store.is_cancelled(running.id)
+
+
+def test_recover_fails_interrupted_jobs_and_requeues_queued_ones(store, tmp_path):
+    ids = [store.create(str(tmp_path), None, {}).id for _ in range(3)]
+    for job_id, name in zip(ids, ("running", "done", "queued")):
+        state = store.read(job_id)
+        state.state = name
+        store.write(state)
+    assert store.recover() == [ids[2]]
+    interrupted = store.read(ids[0])
+    assert interrupted.state == "failed" and interrupted.error == INTERRUPTED and interrupted.finished
+    assert store.read(ids[1]).state == "done"
+
+
+def test_run_job_reports_the_pipeline_error(store, tmp_path):
+    (tmp_path / "images").mkdir()
+    job = store.create(str(tmp_path / "images"), None, {})
+    assert run_job(store.root, job.id) == "failed"
+    state = store.read(job.id)
+    assert state.error == f"{tmp_path / 'images'}: the images folder is empty"
+    assert state.stage == "frames" and state.worker_pid == os.getpid() and state.finished
+    assert run_job(store.root, job.id) == "failed"  # a finished job is not run again
+
+
+def test_run_job_skips_a_job_cancelled_before_it_started(store, tmp_path):
+    job = store.create(str(tmp_path), None, {})
+    store.cancel_flag(job.id).touch()  # the web process flagged it but had not yet rewritten the state
+    assert run_job(store.root, job.id) == "cancelled"
+    assert store.read(job.id).started is None
+
+
+def test_flag_event_looks_like_a_threading_event(tmp_path):
+    event = FlagEvent(tmp_path / "cancel", poll_s=0.01)
+    assert not event.is_set() and event.wait(0.03) is False
+    event.set()
+    assert event.is_set() and event.wait(10) is True
+
+
+def test_job_progress_is_monotonic_over_the_weighted_stages(store, tmp_path):
+    state = store.create(str(tmp_path), None, {})
+    stages = planned_stages(masks=True, backend="sparse")
+    assert stages == ["frames", "poses", "cloud", "orient", "walls", "openings", "export"]
+    progress = JobProgress(store, state, stages, None, min_interval_s=0.0)
+    seen = []
+    for name in stages:
+        progress.start_stage(name)
+        progress.update(1, 2)
+        seen.append(store.read(state.id).progress)
+        progress.end_stage("skipped" if name == "frames" else None)
+    assert seen == sorted(seen) and 0 < seen[0] < seen[1] and store.read(state.id).progress == 1.0
+    # poses (weight 12 of 19) takes most of the bar: halfway through it is 1/19 + 6/19.
+    assert seen[1] == pytest.approx(7 / 19, abs=1e-4)
+    messages = store.read(state.id).messages
+    assert messages[1] == "frames: started" and messages[2].startswith("frames: skipped (")
+
+
+def _zip_bytes(entries):
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        for name, data in entries.items():
+            z.writestr(name, data)
+    buf.seek(0)
+    return buf
+
+
+def test_extract_finds_images_at_the_root_or_in_one_top_folder(tmp_path):
+    images, masks = extract_upload(_zip_bytes({"images/a.jpg": b"1", "masks/a.png": b"2"}), tmp_path / "a", 10**6)
+    assert images == str(tmp_path / "a" / "images") and masks == str(tmp_path / "a" / "masks")
+    images, masks = extract_upload(_zip_bytes({"scan/images/a.jpg": b"1"}), tmp_path / "b", 10**6)
+    assert images == str(tmp_path / "b" / "scan" / "images") and masks is None
+    assert (tmp_path / "b" / "scan" / "images" / "a.jpg").read_bytes() == b"1"
+
+
+@pytest.mark.parametrize("name, why", [
+    ("../x.jpg", "points outside the job folder"), ("images/../../x.jpg", "points outside the job folder"),
+    ("/abs/x.jpg", "is an absolute path"), ("C:/x.jpg", "is an absolute path"),
+    ("..\\x.jpg", "points outside the job folder")])
+def test_extract_refuses_entries_outside_the_folder_before_writing(tmp_path, name, why):
+    with pytest.raises(InputError, match=why.replace("(", r"\(")):
+        extract_upload(_zip_bytes({"images/a.jpg": b"1", name: b"2"}), tmp_path / "in", 10**6)
+    assert not (tmp_path / "in").exists() and not (tmp_path / "x.jpg").exists()
+
+
+def test_extract_refuses_links_bombs_and_zips_without_images(tmp_path):
+    link = zipfile.ZipInfo("images/a.jpg")
+    link.external_attr = 0o120777 << 16
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as z:
+        z.writestr(link, "/etc/passwd")
+    with pytest.raises(InputError, match="symbolic link"):
+        extract_upload(buf, tmp_path / "l", 10**6)
+    with pytest.raises(InputError, match="exceed 1 MiB"):
+        extract_upload(_zip_bytes({"images/a.bin": b"\0" * (2 * 2**20)}), tmp_path / "z", 2**20)
+    with pytest.raises(InputError, match="no images/ folder"):
+        extract_upload(_zip_bytes({"photos/a.jpg": b"1", "other/b.jpg": b"1"}), tmp_path / "n", 10**6)
+    with pytest.raises(InputError, match="not a zip file"):
+        extract_upload(io.BytesIO(b"plain"), tmp_path / "p", 10**6)
+
+
+def test_check_input_path_names_the_field_and_the_problem(tmp_path):
+    assert check_input_path(str(tmp_path), "images", folder_only=False) == str(tmp_path.resolve())
+    assert check_input_path(None, "masks", folder_only=True) is None
+    (tmp_path / "v.mp4").write_bytes(b"x")
+    assert check_input_path(str(tmp_path / "v.mp4"), "images", folder_only=False).endswith("v.mp4")
+    with pytest.raises(InputError, match=r"^masks: .*v\.mp4: not a folder$"):
+        check_input_path(str(tmp_path / "v.mp4"), "masks", folder_only=True)
+    with pytest.raises(InputError, match="no such file or folder"):
+        check_input_path(str(tmp_path / "gone"), "images", folder_only=False)
+    with pytest.raises(InputError, match="give an absolute path"):
+        check_input_path("rel", "images", folder_only=False)
+    if os.geteuid() != 0:  # root reads every folder
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0)
+        with pytest.raises(InputError, match="cannot be read"):
+            check_input_path(str(locked), "images", folder_only=False)
