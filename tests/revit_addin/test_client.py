@@ -162,3 +162,46 @@ def test_progress_text_names_the_stage_and_percentage():
         "image2bim: poses (43 %)")
     assert images_import.progress_text({"state": "running", "stage": "", "progress": 0}) == (
         "image2bim: starting (0 %)")
+
+
+class FakeProgressBar(object):
+    """pyRevit's forms.ProgressBar as the add-in uses it: a context manager with title, update_progress
+    and cancelled."""
+
+    made = []
+
+    def __init__(self, title="", cancellable=False):
+        self.title, self.cancellable, self.cancelled, self.values = title, cancellable, False, []
+        FakeProgressBar.made.append(self)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc_info):
+        return False
+
+    def update_progress(self, value, max_value=1):
+        self.values.append((value, max_value, self.title))
+        self.cancelled = value >= 500
+
+
+def test_the_pyrevit_progress_bar_shows_the_text_and_reports_cancel(monkeypatch):
+    import sys
+    import types
+
+    forms = types.ModuleType(str("pyrevit.forms"))
+    forms.ProgressBar = FakeProgressBar
+    pyrevit = types.ModuleType(str("pyrevit"))
+    pyrevit.forms = forms
+    monkeypatch.setitem(sys.modules, str("pyrevit"), pyrevit)
+    monkeypatch.setitem(sys.modules, str("pyrevit.forms"), forms)
+    from image2bim_revit.pyrevit_images_ui import PyRevitImagesUi
+
+    with PyRevitImagesUi().progress("image2bim") as bar:
+        bar.update(0.25, "image2bim: poses (25 %)")
+        assert not bar.cancelled
+        bar.update(1.5, "image2bim: export (100 %)")
+        assert bar.cancelled
+    made = FakeProgressBar.made[-1]
+    assert made.cancellable is True
+    assert made.values == [(250, 1000, "image2bim: poses (25 %)"), (1000, 1000, "image2bim: export (100 %)")]

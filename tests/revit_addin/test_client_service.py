@@ -184,6 +184,22 @@ def test_an_engine_that_is_not_running_gets_the_command_to_start_it(fake_revit):
     assert "    image2bim serve --port %d\n" % int(url.rsplit(":", 1)[1]) in alert
 
 
+def test_an_engine_with_a_token_asks_for_it_until_it_is_right(fake_revit, tmp_path):
+    doc, _ = project(fake_revit.db)
+    (tmp_path / "empty").mkdir()
+    with running_service(tmp_path / "svc", token="right") as svc:
+        ui = ScriptedUi(svc.url, str(tmp_path / "empty"))
+        tokens = ["wrong", "right"]
+        ui.texts["Token of the image2bim engine"] = None
+        ui.ask_text = lambda title, default: tokens.pop(0) if title.startswith("Token") else (
+            ScriptedUi.ask_text(ui, title, default))
+        config = Config()
+        config.engine_token = "stale"
+        result = images_import.import_from_images(doc, ui, config, lambda: None, poll_s=0.1)
+        assert tokens == [] and result["state"] == "failed" and config.engine_token == "right"
+        assert result["job"]["error"].endswith("the images folder is empty")
+
+
 def test_the_zip_upload_path_of_the_client_reaches_the_same_job_folder(service, tmp_path):
     scene = room_scene()
     client = engine_client.EngineClient(service.url)

@@ -49,6 +49,10 @@ class EngineNotRunning(EngineError):
     """Nothing answers at the engine URL."""
 
 
+class EngineUnauthorized(EngineError):
+    """The engine was started with ``--token`` and the request carried none or a wrong one."""
+
+
 class EngineIncompatible(EngineError):
     """The engine writes a bim.json schema major version this add-in does not read."""
 
@@ -127,6 +131,8 @@ class EngineClient(object):
             response = self.session.request(method, self.endpoint(*path_parts), headers=headers, **kwargs)
         except (IOError, OSError) as exc:  # requests' ConnectionError and Timeout are IOErrors
             raise EngineNotRunning(not_running_message(self.url, _short_reason(exc)))
+        if response.status_code == 401:
+            raise EngineUnauthorized(self._error_text(method, path_parts, response))
         if response.status_code >= 400:
             raise EngineError(self._error_text(method, path_parts, response))
         return response

@@ -25,7 +25,7 @@ import os
 import tempfile
 
 from . import choices, importer, validation, writer
-from .client import DEFAULT_URL, EngineClient, EngineError
+from .client import DEFAULT_URL, EngineClient, EngineError, EngineUnauthorized
 
 #: Keys of the pyRevit user config this flow keeps, besides ``choices.REMEMBERED_KEYS``.
 ENGINE_KEYS = ("engine_url", "engine_token", "images_folder", "masks_folder", "door_height", "camera")
@@ -81,6 +81,20 @@ def progress_text(job):
     return "image2bim: %s (%d %%)" % (stage, int(round(100 * float(job.get("progress") or 0.0))))
 
 
+def _authorised(ui, url, engine, make_client, client):
+    """A client whose token the engine accepts (asking for it while it is missing or wrong), or None."""
+    while True:
+        try:
+            client.jobs()
+            return client
+        except EngineUnauthorized:
+            token = ui.ask_text("Token of the image2bim engine at %s (image2bim serve --token)" % url, "")
+            if not token:
+                return None
+            engine["engine_token"] = token.strip()
+            client = make_client(url, engine["engine_token"])
+
+
 def import_from_images(doc, ui, config, save_config, make_client=EngineClient, download_dir=None,
                        poll_s=0.5):
     """The whole button. Returns None when the user backs out or the engine refuses before a job
@@ -98,12 +112,10 @@ def import_from_images(doc, ui, config, save_config, make_client=EngineClient, d
     client = make_client(url, engine["engine_token"])
     try:
         health = client.check_engine()
-        if health.get("token_required") and not engine["engine_token"]:
-            token = ui.ask_text("Token of the image2bim engine (image2bim serve --token)", "")
-            if not token:
+        if health.get("token_required"):
+            client = _authorised(ui, url, engine, make_client, client)
+            if client is None:
                 return None
-            client = make_client(url, token)
-            engine["engine_token"] = token
     except EngineError as exc:
         ui.alert("%s" % exc)
         return None
