@@ -41,7 +41,10 @@ class PosesOptions:
     min_registered: int = 3
     """Fewer registered images than this fails the stage."""
     num_threads: int = 1
-    """pycolmap threads; 1 with a fixed seed makes a run repeat exactly."""
+    """pycolmap mapping threads; 1 with a fixed seed makes a run repeat exactly."""
+    feature_threads: int = -1
+    """SIFT extraction and matching threads (-1: every core); seeded RANSAC keeps results within a
+    millimetre of a one-thread run (1: bit-identical runs)."""
     seed: int = 0
     """Random seed for pycolmap's RANSAC and mapping."""
     verbose: bool = False

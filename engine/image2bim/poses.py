@@ -21,7 +21,10 @@ intrinsics: a SIMPLE_RADIAL camera's k is written beside them as ``"distortion":
 phone and drone video, |k| is small; for the synthetic scenes it is 0). Consumers that need exact
 projections should use ``load_reconstruction(ws)``.
 
-``num_threads=1`` and a fixed ``seed`` make a run repeat exactly. Features and matches are kept in
+``num_threads=1`` (mapping) and a fixed ``seed`` make a run repeat; extraction and matching use
+``feature_threads`` (all cores by default): every RANSAC is seeded, so only the order in which pairs
+reach the database varies, which moved camera centres by under a millimetre in a 4 m room (set
+``feature_threads=1`` for bit-identical runs). Features and matches are kept in
 the database and reused when only the mapping options change (``sfm/database.json`` records what they
 were made with). Too few registered images (below ``min_registered`` or ``min_registered_fraction``)
 raise ``StageError("poses: only 3 of 56 images registered; ...")``. The result and the stage record
@@ -89,7 +92,8 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     frames = load_frames(ws)
     image_dir = _common_folder(frames)
     opts = options_dict(options)
-    opts.pop("verbose", None)  # logging changes no result
+    for no_effect in ("verbose", "feature_threads"):  # they change no result
+        opts.pop(no_effect, None)
     fingerprint = {
         "options": opts,
         "pycolmap": pycolmap.__version__,
@@ -234,7 +238,7 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
     database = ws.sfm / "database.db"
     record = ws.sfm / "database.json"
     made_with = {"options": {k: fingerprint["options"][k] for k in _MATCHING_FIELDS},
-                 "num_threads": options.num_threads, "pycolmap": fingerprint["pycolmap"],
+                 "seed": options.seed, "pycolmap": fingerprint["pycolmap"],
                  "frames": fingerprint["frames"]}
     made_with = json.loads(json.dumps(made_with))
     if database.exists() and record.exists():
@@ -268,10 +272,12 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
         camera_mode = pycolmap.CameraMode.PER_IMAGE
 
     extraction = pycolmap.FeatureExtractionOptions()
-    extraction.num_threads = options.num_threads
+    extraction.num_threads = options.feature_threads
     extraction.sift.max_num_features = options.max_num_features
     matching = pycolmap.FeatureMatchingOptions()
-    matching.num_threads = options.num_threads
+    matching.num_threads = options.feature_threads
+    verification = pycolmap.TwoViewGeometryOptions()
+    verification.ransac.random_seed = options.seed  # per pair, so any thread gives the same result
     names = [f.path.name for f in frames]
 
     t = time.perf_counter()
@@ -284,8 +290,8 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
     pairs = _pairs(names, options)
     if pairs is None:
         t = time.perf_counter()
-        pycolmap.match_exhaustive(tmp, matching_options=matching, device=pycolmap.Device.cpu,
-                                  cancellation_token=token)
+        pycolmap.match_exhaustive(tmp, matching_options=matching, verification_options=verification,
+                                  device=pycolmap.Device.cpu, cancellation_token=token)
     else:
         pairs_file = ws.sfm / "pairs.txt"
         pairs_file.write_text("".join(f"{a} {b}\n" for a, b in pairs), encoding="utf-8")
@@ -293,7 +299,8 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
         pairing.match_list_path = str(pairs_file)
         t = time.perf_counter()
         pycolmap.match_image_pairs(tmp, matching_options=matching, pairing_options=pairing,
-                                   device=pycolmap.Device.cpu, cancellation_token=token)
+                                   verification_options=verification, device=pycolmap.Device.cpu,
+                                   cancellation_token=token)
     seconds += time.perf_counter() - t
     if token.is_cancelled:
         raise Cancelled("cancelled during poses")
