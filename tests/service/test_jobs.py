@@ -163,3 +163,21 @@ def test_check_input_path_names_the_field_and_the_problem(tmp_path):
         locked.mkdir(mode=0)
         with pytest.raises(InputError, match="cannot be read"):
             check_input_path(str(locked), "images", folder_only=False)
+
+
+def test_a_state_write_retries_while_the_file_is_held(store, tmp_path, monkeypatch):
+    import image2bim.service.jobs as jobs
+
+    state = store.create(str(tmp_path), None, {})
+    real, calls = jobs.write_json, []
+
+    def held_twice(path, data):
+        calls.append(path)
+        if len(calls) <= 2:
+            raise PermissionError(13, "The process cannot access the file", str(path))
+        real(path, data)
+
+    monkeypatch.setattr(jobs, "write_json", held_twice)
+    state.stage = "poses"
+    store.write(state)
+    assert len(calls) == 3 and store.read(state.id).stage == "poses"

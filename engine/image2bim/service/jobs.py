@@ -40,6 +40,8 @@ from .models import FINAL_STATES, SERVED_FILES, JobState
 _JOB_ID = re.compile(r"^[0-9]{8}-[0-9]{6}-[0-9a-f]{6}$")
 #: Messages kept in state.json (oldest dropped first).
 MAX_MESSAGES = 200
+#: Tries at replacing state.json while a reader holds it open (Windows), 50 ms apart.
+WRITE_RETRIES = 20
 INTERRUPTED = ("interrupted: the service stopped while this job was running; "
                "submit it again to rerun it")
 
@@ -129,7 +131,15 @@ class JobStore:
         data = state.model_dump()
         data["messages"] = data["messages"][-MAX_MESSAGES:]
         data["files"] = []
-        write_json(self.state_path(state.id), data)
+        for attempt in range(WRITE_RETRIES):
+            try:
+                write_json(self.state_path(state.id), data)
+                return
+            except PermissionError:
+                # Windows refuses to rename over a file another process has open (a GET reading it).
+                if attempt == WRITE_RETRIES - 1:
+                    raise
+                time.sleep(0.05)
 
     def list(self) -> list[JobState]:
         """Every job, oldest first."""
