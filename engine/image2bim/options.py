@@ -156,8 +156,11 @@ class WallOptions:
     full_support_points: int = 200
     """A wall with this many points has full support: confidence = min(1, n / this) x mean label confidence."""
     corner_snap_m: float = 0.4
-    """A wall end this close to the intersection with a non-parallel wall (which itself comes this
-    close to it) moves there, so the footprint closes where sparse points thin out, metres."""
+    """A wall end may overshoot a corner by this much and still end there; an end this close to a
+    non-parallel wall's line (and that wall this close to the meeting point) moves onto it, metres."""
+    corner_extend_m: float = 2.0
+    """Two wall ends whose lines meet at most this far ahead of each become a corner there, metres
+    (sparse clouds leave a metre or more of a corner without points: little texture, grazing views)."""
     snap_min_angle_deg: float = 30.0
     """Walls meeting at less than this angle are treated as parallel and never snapped, degrees."""
     seed: int = 0

@@ -157,7 +157,8 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     if options.scale is not None:
         method, factor, rel = "given", float(options.scale), 0.0
     elif options.door_height_m is not None:
-        door_heights, factor_sfm, rel = _door_scale(pts @ rot.T, cloud.labels, options)
+        floor_z = origin[2] if len(floor_pts) >= options.min_surface_points else None
+        door_heights, factor_sfm, rel = _door_scale(pts @ rot.T, cloud.labels, floor_z, options)
         if not door_heights:
             n_door = int(np.sum(cloud.labels == DOOR))
             raise StageError(STAGE, f"no door found in {ws.cloud} to measure the scale from "
@@ -346,12 +347,15 @@ def _origin(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -> np
     return np.array([0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), z0])
 
 
-def _door_scale(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -> tuple[list[float], float, float]:
+def _door_scale(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None,
+                options: OrientOptions) -> tuple[list[float], float, float]:
     """Door heights (sfm units), their robust median and the median's relative uncertainty.
 
-    ``pts_r``: (n, 3) points in the rotated sfm frame (z up, sfm units), ``labels`` their classes.
+    ``pts_r``: (n, 3) points in the rotated sfm frame (z up, sfm units), ``labels`` their classes,
+    ``floor_z`` the floor level there (None: no floor points).
     A door's top is where its points give way to the wall above it (the middle of the gap between
-    the highest door points and the lowest wall points over it), its bottom the floor in front of it; each falls back to the door points' own spread where that neighbour is missing.
+    the highest door points and the lowest wall points over it), its bottom the floor in front of it
+    (the floor level where few floor points are near); each falls back to the door points' own spread where that neighbour is missing.
     Sparse points never reach an edge, so a boundary between two labels is placed far better than
     either side's extreme, and it is what the masks drew.
     """
@@ -375,7 +379,7 @@ def _door_scale(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -
         member = door_r[groups == g]
         if len(member) < options.door_min_points:
             continue
-        h, m = _one_door(member, walls, floor, options)
+        h, m = _one_door(member, walls, floor, floor_z, options)
         if h > 0:
             heights.append(h)
             meas.append(m)
@@ -392,7 +396,8 @@ def _door_scale(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -
     return [float(x) for x in h], med, math.sqrt(rel2)
 
 
-def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, options: OrientOptions) -> tuple[float, float]:
+def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: float | None,
+              options: OrientOptions) -> tuple[float, float]:
     """Height of one door (rotated sfm frame, sfm units) and its relative uncertainty."""
     p = options.door_extent_percentile / 100.0
     z = door[:, 2]
@@ -428,6 +433,8 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, options: O
     if len(below) >= options.door_min_neighbours:
         bottom = float(np.median(below[:, 2]))
         var += float(np.var(below[:, 2])) / len(below)
+    elif floor_z is not None and abs(floor_z - lo) <= reach:
+        bottom = floor_z
     else:
         bottom = lo - p * rough
         var += p * (1.0 - p) * rough ** 2 / len(z)

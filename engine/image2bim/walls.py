@@ -34,9 +34,10 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
    confidence;
 6. the normal is turned toward the cameras that see the face: in their image, in front, and
    not hidden behind another wall (a drone across the building has the far walls in its image);
-7. the plan is tidied: a wall end within ``corner_snap_m`` of the intersection with a
-   non-parallel neighbour moves to that intersection, because sparse points thin out at corners
-   and the footprint must close.
+7. the plan is tidied, because sparse points thin out at corners and the footprint must close:
+   two ends of non-parallel walls whose lines meet ahead of both within ``corner_extend_m``
+   (or behind by at most ``corner_snap_m``) both move to that intersection, nearest pairs
+   first; an end left over moves onto a wall it nearly touches (T-junction, ``corner_snap_m``).
 
 Without a metric scale (orient "unscaled") every metre option applies to reconstruction units.
 Ids ``w0, w1, ...`` go counter-clockwise around the middle of the walls, starting at -x.
@@ -411,37 +412,97 @@ def _replace_end(w: Wall, which: str, p) -> Wall:
                 w.base_z, w.height, w.confidence, w.inlier_count, w.plane)
 
 
+def _end(w: Wall, which: str) -> tuple[np.ndarray, np.ndarray]:
+    """A wall end's point (2,) and the unit plan direction pointing out of the wall there."""
+    p, q = (np.array(w.start), np.array(w.end)) if which == "start" else (np.array(w.end), np.array(w.start))
+    return p, (p - q) / np.linalg.norm(p - q)
+
+
+def _intersection(p, d, q, e) -> np.ndarray | None:
+    """Where the lines p + t d and q + r e meet (plan), None when they are parallel."""
+    cross = d[0] * e[1] - d[1] * e[0]
+    if abs(cross) < 1e-12:
+        return None
+    rel = q - p
+    return p + (rel[0] * e[1] - rel[1] * e[0]) / cross * d
+
+
+def _crosses(a, b, walls: list[Wall], skip: set) -> bool:
+    """True when the plan segment a-b properly crosses a wall's face line (other than ``skip``)."""
+    for k, w in enumerate(walls):
+        if k in skip:
+            continue
+        c, d = np.array(w.start), np.array(w.end)
+        r, s_ = b - a, d - c
+        den = r[0] * s_[1] - r[1] * s_[0]
+        if abs(den) < 1e-12:
+            continue
+        t = ((c - a)[0] * s_[1] - (c - a)[1] * s_[0]) / den
+        u = ((c - a)[0] * r[1] - (c - a)[1] * r[0]) / den
+        if 1e-6 < t < 1 - 1e-6 and 0.0 <= u <= 1.0:
+            return True
+    return False
+
+
 def _close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
-    """Move each wall end within ``corner_snap_m`` of a non-parallel neighbour's line onto it."""
+    """Close the plan: pairs of wall ends meet at their lines' intersection; then T-junctions.
+
+    A corner is two ends of non-parallel walls whose lines meet ahead of both (or behind by at
+    most ``corner_snap_m``), each within ``corner_extend_m``: sparse clouds leave corners without
+    points over a metre or more (little texture, grazing views). Pairs are taken cheapest first
+    (the summed moves); an extension may not cross another wall. An end left over moves onto a
+    non-parallel wall's line when that is within ``corner_snap_m`` of it and of that wall.
+    """
     sin_min = math.sin(math.radians(options.snap_min_angle_deg))
+    tol, reach = options.corner_snap_m, max(options.corner_extend_m, options.corner_snap_m)
+    keys = [(i, which) for i in range(len(walls)) for which in ("start", "end")]
+    pairs = []
+    for x, (i, a) in enumerate(keys):
+        p, d = _end(walls[i], a)
+        for j, b in keys[x + 1:]:
+            if j == i:
+                continue
+            q, e = _end(walls[j], b)
+            if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+                continue
+            meet = _intersection(p, d, q, e)
+            ti, tj = float((meet - p) @ d), float((meet - q) @ e)
+            if -tol <= ti <= reach and -tol <= tj <= reach:
+                pairs.append((abs(ti) + abs(tj), i, a, j, b, meet))
     new = list(walls)
-    for i, w in enumerate(walls):
-        a0, a1 = np.array(w.start), np.array(w.end)
-        da = (a1 - a0) / np.linalg.norm(a1 - a0)
-        for which, p in (("start", a0), ("end", a1)):
-            best, best_d = None, options.corner_snap_m
-            for j, o in enumerate(walls):
-                if j == i:
-                    continue
-                b0, b1 = np.array(o.start), np.array(o.end)
-                db = (b1 - b0) / np.linalg.norm(b1 - b0)
-                cross = da[0] * db[1] - da[1] * db[0]
-                if abs(cross) < sin_min:
-                    continue
-                # a0 + t da = b0 + r db
-                rel = b0 - a0
-                t = (rel[0] * db[1] - rel[1] * db[0]) / cross
-                x = a0 + t * da
-                dist_end = float(np.linalg.norm(x - p))
-                r = float(np.clip((x - b0) @ db, 0.0, np.linalg.norm(b1 - b0)))
-                dist_other = float(np.linalg.norm(b0 + r * db - x))
-                if dist_end <= best_d and dist_other <= options.corner_snap_m:
-                    best, best_d = x, dist_end
-            if best is not None:
-                cand = _replace_end(new[i], which, best)
-                d_new = np.array(cand.end) - np.array(cand.start)
-                if d_new @ da >= options.min_wall_length_m:
-                    new[i] = cand
+    done: set = set()
+    for _, i, a, j, b, meet in sorted(pairs, key=lambda c: c[0]):
+        if (i, a) in done or (j, b) in done:
+            continue
+        pi, _ = _end(walls[i], a)
+        pj, _ = _end(walls[j], b)
+        if _crosses(pi, meet, walls, {i, j}) or _crosses(pj, meet, walls, {i, j}):
+            continue
+        wi, wj = _replace_end(new[i], a, meet), _replace_end(new[j], b, meet)
+        if wi.length >= options.min_wall_length_m and wj.length >= options.min_wall_length_m:
+            new[i], new[j] = wi, wj
+            done |= {(i, a), (j, b)}
+    for i, a in keys:
+        if (i, a) in done:
+            continue
+        p, d = _end(new[i], a)
+        best, best_d = None, tol
+        for j, o in enumerate(new):
+            if j == i:
+                continue
+            b0, b1 = np.array(o.start), np.array(o.end)
+            e = (b1 - b0) / np.linalg.norm(b1 - b0)
+            if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+                continue
+            meet = _intersection(p, d, b0, e)
+            r = float(np.clip((meet - b0) @ e, 0.0, np.linalg.norm(b1 - b0)))
+            dist = float(np.linalg.norm(meet - p))
+            if dist <= best_d and float(np.linalg.norm(b0 + r * e - meet)) <= tol:
+                best, best_d = meet, dist
+        if best is not None:
+            cand = _replace_end(new[i], a, best)
+            if cand.length >= options.min_wall_length_m:
+                new[i] = cand
     return new
 
 
