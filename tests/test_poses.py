@@ -2,16 +2,18 @@
 
 import json
 import shutil
+import threading
 
 import cv2
 import numpy as np
 import pytest
 from sfm_truth import align_to_truth
 
-from image2bim.errors import InputError, StageError
+from image2bim.errors import Cancelled, InputError, StageError
 from image2bim.frames import prepare_frames
 from image2bim.options import PosesOptions
 from image2bim.poses import _pairs, estimate_poses, load_reconstruction, load_views, parse_camera
+from image2bim.progress import Progress
 from image2bim.stages import read_record
 from image2bim.workspace import Workspace
 
@@ -85,6 +87,17 @@ def test_too_few_registered_images_fail_with_a_hint(tmp_path):
     with pytest.raises(StageError, match=r"^poses: only 0 of 4 images registered \(need 3\); .*--camera"):
         estimate_poses(ws, PosesOptions(max_num_features=500))
     assert not ws.poses_json.exists() and read_record(ws, "poses") is None
+
+
+def test_cancelling_leaves_no_output(small_room_sfm, tmp_path):
+    ws = Workspace(tmp_path / "ws").create()
+    shutil.copy(small_room_sfm.ws.frames_json, ws.frames_json)
+    event = threading.Event()
+    event.set()
+    with pytest.raises(Cancelled):
+        estimate_poses(ws, small_room_sfm.options, Progress(event))
+    assert not ws.poses_json.exists() and read_record(ws, "poses") is None
+    assert not list(ws.sfm.glob("*.db"))
 
 
 @pytest.mark.slow

@@ -110,13 +110,16 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     ws.sfm.mkdir(parents=True, exist_ok=True)
     token = pycolmap.CancellationToken()
     colmap_seconds = 0.0
-    with _cancel_watch(progress, token), _colmap_log(pycolmap, options.verbose):
-        database, colmap_seconds, reused = _features_and_matches(
-            ws, frames, image_dir, options, fingerprint, progress, token)
-        progress.update(0.5, None, "mapping")
-        t = time.perf_counter()
-        rec = _map(ws, database, image_dir, frames, options, progress, token)
-        colmap_seconds += time.perf_counter() - t
+    try:
+        with _cancel_watch(progress, token), _colmap_log(pycolmap, options.verbose):
+            database, colmap_seconds, reused = _features_and_matches(
+                ws, frames, image_dir, options, fingerprint, progress, token)
+            progress.update(0.5, None, "mapping")
+            t = time.perf_counter()
+            rec = _map(ws, database, image_dir, frames, options, progress, token)
+            colmap_seconds += time.perf_counter() - t
+    except InterruptedError as exc:  # how pycolmap reports a cancelled token
+        raise Cancelled("cancelled during poses") from exc
     progress.check_cancelled()
 
     registered = rec.num_reg_images() if rec is not None else 0
@@ -280,31 +283,35 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
     verification.ransac.random_seed = options.seed  # per pair, so any thread gives the same result
     names = [f.path.name for f in frames]
 
-    t = time.perf_counter()
-    pycolmap.extract_features(tmp, image_dir, image_names=names, camera_mode=camera_mode,
-                              reader_options=reader, extraction_options=extraction,
-                              device=pycolmap.Device.cpu, cancellation_token=token)
-    seconds = time.perf_counter() - t
-    progress.update(0.25, None, "matching")
-
-    pairs = _pairs(names, options)
-    if pairs is None:
+    try:
         t = time.perf_counter()
-        pycolmap.match_exhaustive(tmp, matching_options=matching, verification_options=verification,
+        pycolmap.extract_features(tmp, image_dir, image_names=names, camera_mode=camera_mode,
+                                  reader_options=reader, extraction_options=extraction,
                                   device=pycolmap.Device.cpu, cancellation_token=token)
-    else:
-        pairs_file = ws.sfm / "pairs.txt"
-        pairs_file.write_text("".join(f"{a} {b}\n" for a, b in pairs), encoding="utf-8")
-        pairing = pycolmap.ImportedPairingOptions()
-        pairing.match_list_path = str(pairs_file)
-        t = time.perf_counter()
-        pycolmap.match_image_pairs(tmp, matching_options=matching, pairing_options=pairing,
-                                   verification_options=verification, device=pycolmap.Device.cpu,
-                                   cancellation_token=token)
-    seconds += time.perf_counter() - t
-    if token.is_cancelled:
-        raise Cancelled("cancelled during poses")
-    os.replace(tmp, database)
+        seconds = time.perf_counter() - t
+        progress.update(0.25, None, "matching")
+
+        pairs = _pairs(names, options)
+        if pairs is None:
+            t = time.perf_counter()
+            pycolmap.match_exhaustive(tmp, matching_options=matching, verification_options=verification,
+                                      device=pycolmap.Device.cpu, cancellation_token=token)
+        else:
+            pairs_file = ws.sfm / "pairs.txt"
+            pairs_file.write_text("".join(f"{a} {b}\n" for a, b in pairs), encoding="utf-8")
+            pairing = pycolmap.ImportedPairingOptions()
+            pairing.match_list_path = str(pairs_file)
+            t = time.perf_counter()
+            pycolmap.match_image_pairs(tmp, matching_options=matching, pairing_options=pairing,
+                                       verification_options=verification, device=pycolmap.Device.cpu,
+                                       cancellation_token=token)
+        seconds += time.perf_counter() - t
+        if token.is_cancelled:
+            raise Cancelled("cancelled during poses")
+        os.replace(tmp, database)
+    finally:
+        if tmp.exists():  # a cancelled or failed build leaves nothing behind
+            tmp.unlink()
     write_json(record, made_with)
     return database, seconds, False
 
