@@ -69,10 +69,11 @@ def _inside(poly, xy):
 
 def make_scene(segments, floor_poly=None, height=2.6, density=120.0, noise=0.01, doors=(), windows=(),
                outliers=0.01, ceiling=False, camera_spots=None, n_views=16, door_height=2.1,
-               scale=0.37, seed=0, roll_deg=2.0):
+               scale=0.37, seed=0, roll_deg=2.0, wall_band=None):
     """Build a scene. ``doors``: (segment index, u0, width); ``windows``: (segment, u0, width, v0, v1).
 
     ``camera_spots``: plan points the cameras stand at (default: inside ``floor_poly``).
+    ``wall_band``: (z0, z1), the heights where walls have points (default: all of them).
     """
     rng = np.random.default_rng(seed)
     pts, labels = [], []
@@ -86,7 +87,8 @@ def make_scene(segments, floor_poly=None, height=2.6, density=120.0, noise=0.01,
         length = float(np.linalg.norm(e - s))
         d = (e - s) / length
         m = rng.poisson(density * length * height)
-        u, v = rng.uniform(0, length, m), rng.uniform(0, height, m)
+        z0, z1 = wall_band if wall_band is not None else (0.0, height)
+        u, v = rng.uniform(0, length, m), rng.uniform(z0, z1, m)
         keep = np.ones(m, bool)
         for (wi, u0, w) in doors:
             if wi == si:

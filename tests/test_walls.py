@@ -82,6 +82,17 @@ def test_box_room_walls_within_1_cm_and_1_degree(tmp_path):
     assert load_walls(ws) == res.walls
 
 
+def test_walls_reach_the_floor_and_ceiling_their_points_stop_short_of(tmp_path):
+    # No wall points in the lowest and highest 0.2 m (skirting, shadow): the levels close the gap.
+    sc = box_room(seed=19, ceiling=True, wall_band=(0.2, 2.4), outliers=0.0)
+    ws, res = _run(sc, tmp_path)
+    for w in res.walls:
+        assert w.base_z == pytest.approx(0.0, abs=0.01) and w.height == pytest.approx(2.6, abs=0.01)
+    _, raw = _run(sc, tmp_path / "paper", WallOptions(level_snap_m=0.0))
+    for w in raw.walls:  # the paper's min/max z
+        assert w.base_z > 0.15 and w.base_z + w.height < 2.45
+
+
 def test_l_room_gives_six_walls_with_closed_corners(tmp_path):
     sc = make_scene(polygon_segments(L_ROOM), L_ROOM, doors=[(1, 0.6, 0.9)], windows=[(4, 0.8, 1.2, 0.9, 2.1)],
                     seed=12)

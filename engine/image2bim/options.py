@@ -153,6 +153,13 @@ class WallOptions:
     height_percentile: float = 0.0
     """base_z and the top at this and 100 minus this percentile of the points' z, percent
     (paper: 0, the minimum and maximum z)."""
+    level_snap_m: float = 0.3
+    """A wall's base (top) within this of the floor (ceiling) next to it moves there, metres (not in
+    the paper, which takes min/max z: sparse points rarely reach a wall's foot or head; 0: off)."""
+    level_search_m: float = 1.0
+    """Floor and ceiling points within this of a wall's face line in plan give its levels, metres."""
+    level_min_points: int = 10
+    """Fewer floor (ceiling) points near a wall: the floor is z = 0 (the ceiling all ceiling points)."""
     full_support_points: int = 200
     """A wall with this many points has full support: confidence = min(1, n / this) x mean label confidence."""
     corner_snap_m: float = 0.4

@@ -29,7 +29,8 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
 5. per wall: the face line's ends are the extreme projections of its points on the line (the
    paper's PCA line; ``end_percentile`` for robust ends), extended over wall points on the face
    that the outlier filter dropped where a sparse cloud thins out (``end_extend_step_m``); base
-   and height from its points' z (``height_percentile``); faces lower than
+   and height from its points' z (``height_percentile``), moved to the floor and the ceiling
+   next to the wall when within ``level_snap_m`` of them; faces lower than
    ``min_wall_height_m`` (parapets) are dropped; confidence = inlier support x mean label
    confidence;
 6. the normal is turned toward the cameras that see the face: in their image, in front, and
@@ -56,7 +57,7 @@ import numpy as np
 from .atomic import write_json
 from .errors import InputError, StageError
 from .geometry.camera import View, project
-from .labels import WALL
+from .labels import CEILING, FLOOR, WALL
 from .options import WallOptions
 from .progress import Progress
 from .stages import file_signature, is_fresh, options_dict, record_stage
@@ -157,6 +158,8 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
                          f"points among the {len(pts)} wall points of {ws.cloud}")
     progress.update(0.9, message="tidy")
     walls = [_to_wall(f, wall.points, options) for f in pieces]
+    walls = [_to_levels(w, cloud.points[cloud.labels == FLOOR], cloud.points[cloud.labels == CEILING], options)
+             for w in walls]
     walls = [w for w in walls if w.height >= options.min_wall_height_m]
     walls = _close_corners(_face_cameras(walls, views, wall.points), options)
     if not walls:
@@ -324,6 +327,41 @@ def _to_wall(face: _Face, raw: np.ndarray, options: WallOptions) -> Wall:
     return Wall("", (float(start[0]), float(start[1])), (float(end[0]), float(end[1])),
                 (float(n[0]), float(n[1])), float(zlo), float(max(zhi - zlo, 1e-3)), confidence,
                 int(len(face.points)), (float(n[0]), float(n[1]), 0.0, -float(face.rho)))
+
+
+def _to_levels(w: Wall, floor: np.ndarray, ceiling: np.ndarray, options: WallOptions) -> Wall:
+    """Move the wall's base to the floor and its top to the ceiling when they are this near.
+
+    Sparse points rarely reach the foot or the head of a wall (skirting, shadow, grazing views),
+    so min/max z (the paper's) falls short. The levels are the median z of the floor (ceiling)
+    points within ``level_search_m`` of the face line in plan; the floor falls back to z = 0
+    (the orient stage's floor level) and the ceiling to all ceiling points.
+    """
+    if options.level_snap_m <= 0:
+        return w
+    a, b = np.array(w.start), np.array(w.end)
+
+    def level(pts, fallback):
+        if len(pts) == 0:
+            return fallback
+        d = b - a
+        t = np.clip((pts[:, :2] - a) @ d / (d @ d), 0.0, 1.0)
+        near = np.linalg.norm(a + t[:, None] * d - pts[:, :2], axis=1) <= options.level_search_m
+        if near.sum() >= options.level_min_points:
+            return float(np.median(pts[near, 2]))
+        return fallback
+
+    base, top = w.base_z, w.base_z + w.height
+    floor_z = level(floor, 0.0)
+    ceil_z = level(ceiling, float(np.median(ceiling[:, 2])) if len(ceiling) >= options.level_min_points else None)
+    if abs(base - floor_z) <= options.level_snap_m:
+        base = floor_z
+    if ceil_z is not None and abs(top - ceil_z) <= options.level_snap_m:
+        top = ceil_z
+    if top - base <= 0:
+        return w
+    return Wall(w.id, w.start, w.end, w.normal, float(base), float(top - base), w.confidence, w.inlier_count,
+                w.plane)
 
 
 def _extend_ends(face: _Face, raw: np.ndarray, lo: float, hi: float, options: WallOptions) -> tuple[float, float]:
