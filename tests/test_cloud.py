@@ -8,7 +8,7 @@ import pycolmap
 import pytest
 from sfm_truth import align_to_truth, true_views
 
-from image2bim.cloud import build_labelled_cloud, read_observations
+from image2bim.cloud import build_labelled_cloud, read_observations, read_points
 from image2bim.cloud_io import read_cloud
 from image2bim.errors import StageError
 from image2bim.geometry.camera import project
@@ -114,6 +114,17 @@ def test_observations_are_read_as_arrays_like_pycolmap(small_room_sfm):
     assert len(arr) == len(image.points2D)
     assert np.allclose(np.stack([arr["x"], arr["y"]], 1), [p.xy for p in image.points2D])
     assert np.array_equal(arr["point3D_id"], [p.point3D_id for p in image.points2D])
+
+
+def test_points_are_read_as_arrays_like_pycolmap(small_room_sfm):
+    model = small_room_sfm.poses.model_dir
+    ids, xyz, colors, errors, tracks = read_points(model)
+    items = sorted(pycolmap.Reconstruction(str(model)).points3D.items())
+    assert np.array_equal(ids, [pid for pid, _ in items])
+    assert np.allclose(xyz, [p.xyz for _, p in items])
+    assert np.array_equal(colors, [p.color for _, p in items])
+    assert np.allclose(errors, [p.error for _, p in items])
+    assert np.array_equal(tracks, [p.track.length() for _, p in items])
 
 
 def test_without_masks_the_stage_says_so(ws_copy):

@@ -28,7 +28,7 @@ from .cloud_io import LabelledCloud, write_cloud
 from .errors import StageError
 from .labels import CLASS_NAMES
 from .options import CloudOptions
-from .poses import load_reconstruction, model_dir
+from .poses import model_dir
 from .progress import Progress
 from .stages import file_signature, is_fresh, options_dict, read_record, record_stage
 from .workspace import Workspace
@@ -37,6 +37,8 @@ STAGE = "cloud"
 NUM_CLASSES = max(CLASS_NAMES) + 1
 _INVALID_POINT3D_ID = np.uint64(2 ** 64 - 1)
 _POINT2D = np.dtype([("x", "<f8"), ("y", "<f8"), ("point3D_id", "<u8")])
+_POINT3D_HEADER = np.dtype([("id", "<u8"), ("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("r", "u1"), ("g", "u1"),
+                            ("b", "u1"), ("error", "<f8"), ("track_length", "<u8")])
 
 
 @dataclass
@@ -75,9 +77,8 @@ def build_labelled_cloud(ws: Workspace, options: CloudOptions = CloudOptions(),
     if not masks:
         raise StageError(STAGE, f"{ws.masks} has no label masks; give --masks (or run the segment stage)")
 
-    rec = load_reconstruction(ws)
-    ids, xyz, colors, errors, track_lengths = _points(rec)
-    votes = _votes(ws, rec, model, ids, progress)
+    ids, xyz, colors, errors, track_lengths = read_points(model)
+    votes = _votes(ws, model, ids, progress)
 
     keep = (track_lengths >= options.min_track_length) & (errors <= options.max_reprojection_error_px)
     dropped_track = int(np.sum(track_lengths < options.min_track_length))
@@ -99,9 +100,20 @@ def build_labelled_cloud(ws: Workspace, options: CloudOptions = CloudOptions(),
     return CloudResult(len(cloud), dropped_track, dropped_error, label_counts, mean_conf, False, seconds)
 
 
-def _points(rec):
-    """Sorted point ids (n,), xyz (n, 3) sfm frame, colours (n, 3) uint8, mean error px, track length."""
-    items = sorted(rec.points3D.items())
+def read_points(model: Path):
+    """The model's 3D points sorted by id: ids (n,) uint64, xyz (n, 3) float sfm frame, colours (n, 3)
+    uint8, mean reprojection error (n,) px, track length (n,).
+
+    Read from ``points3D.bin`` (COLMAP's binary layout) as arrays; pycolmap's objects otherwise.
+    """
+    path = Path(model) / "points3D.bin"
+    if path.exists():
+        parsed = _parse_points3d_bin(path.read_bytes())
+        if parsed is not None:
+            return parsed
+    import pycolmap
+
+    items = sorted(pycolmap.Reconstruction(str(model)).points3D.items())
     n = len(items)
     ids = np.fromiter((pid for pid, _ in items), dtype=np.uint64, count=n)
     xyz = np.array([p.xyz for _, p in items], dtype=float).reshape(n, 3)
@@ -111,11 +123,36 @@ def _points(rec):
     return ids, xyz, colors, errors, track
 
 
-def _votes(ws: Workspace, rec, model: Path, point_ids: np.ndarray, progress: Progress) -> np.ndarray:
+def _parse_points3d_bin(buf: bytes):
+    """COLMAP ``points3D.bin``: per point id, xyz, rgb, error, track length, then (image id, idx) pairs."""
+    try:
+        count, = struct.unpack_from("<Q", buf, 0)
+        offsets = np.empty(count, dtype=np.int64)
+        off, track_at = 8, _POINT3D_HEADER.fields["track_length"][1]
+        unpack = struct.Struct("<Q").unpack_from
+        for i in range(count):  # only the offsets: each track's length decides where the next point starts
+            offsets[i] = off
+            off += _POINT3D_HEADER.itemsize + 8 * unpack(buf, off + track_at)[0]
+        if off != len(buf):
+            return None
+        raw = np.frombuffer(buf, dtype=np.uint8)
+        rows = raw[offsets[:, None] + np.arange(_POINT3D_HEADER.itemsize)]
+        head = rows.copy().view(_POINT3D_HEADER).reshape(count)
+    except (struct.error, ValueError, IndexError):
+        return None
+    order = np.argsort(head["id"], kind="stable")
+    head = head[order]
+    xyz = np.stack([head["x"], head["y"], head["z"]], axis=1).astype(float)
+    colors = np.stack([head["r"], head["g"], head["b"]], axis=1).astype(np.uint8)
+    return (head["id"].astype(np.uint64), xyz, colors, head["error"].astype(float),
+            head["track_length"].astype(np.int64))
+
+
+def _votes(ws: Workspace, model: Path, point_ids: np.ndarray, progress: Progress) -> np.ndarray:
     """(n, NUM_CLASSES) int64 votes of the masks for the points ``point_ids`` (sorted)."""
     import cv2
 
-    observations = read_observations(model, rec)
+    observations = read_observations(model)
     votes = np.zeros(len(point_ids) * NUM_CLASSES, dtype=np.int64)
     for i, (name, obs) in enumerate(observations):
         progress.update(i + 1, len(observations), "votes")
@@ -134,7 +171,7 @@ def _votes(ws: Workspace, rec, model: Path, point_ids: np.ndarray, progress: Pro
         index = np.searchsorted(point_ids, obs["point3D_id"])
         index = np.minimum(index, len(point_ids) - 1)
         found = point_ids[index] == obs["point3D_id"]
-        np.add.at(votes, index[found] * NUM_CLASSES + label[found], 1)
+        votes += np.bincount(index[found] * NUM_CLASSES + label[found], minlength=len(votes))
     return votes.reshape(len(point_ids), NUM_CLASSES)
 
 
