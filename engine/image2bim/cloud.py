@@ -11,8 +11,8 @@ error above ``max_reprojection_error_px``, are dropped. Colours are pycolmap's p
 mean of the observing pixels). The result is ``ws.cloud`` (``cloud_io.write_cloud``, sfm frame,
 arbitrary scale: the orient stage makes it metres, z up).
 
-Observations are read per image as arrays (the model's ``images.bin``), so the vote costs a few
-numpy operations per image and none per observation.
+Points and observations are read as arrays from the model's ``points3D.bin`` and ``images.bin``,
+so the vote costs a few numpy operations per image and no Python code per observation.
 """
 
 from __future__ import annotations
