@@ -75,6 +75,10 @@ def test_facade_flight_follows_the_papers_heights_scaled_to_the_building():
     xy = np.array([p.center[:2] for p in poses])
     inside = np.all((xy > lo) & (xy < hi), axis=1)
     assert not inside.any()
-    # Ordered: within a pass, neighbouring frames are a few metres apart.
+    # Ordered: within a pass, neighbouring frames are close and turn little, corners included.
     c = np.array([p.center for p in poses[:per_pass]])
-    assert np.linalg.norm(np.diff(c, axis=0), axis=1).max() < 10.0
+    assert np.linalg.norm(np.diff(c, axis=0), axis=1).max() < 15.0
+    turns = [np.degrees(np.arccos(np.clip(_forward(a)[:2] @ _forward(b)[:2] / np.linalg.norm(_forward(a)[:2])
+                                          / np.linalg.norm(_forward(b)[:2]), -1, 1)))
+             for a, b in zip(poses[:per_pass], poses[1:per_pass])]
+    assert max(turns) < 35.0 and min(turns) < 12.0  # denser at the corners

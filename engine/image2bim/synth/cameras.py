@@ -117,61 +117,64 @@ def walk_path(room: np.ndarray, n: int, rng: np.random.Generator, room_height: f
     return poses
 
 
+CORNER_DENSITY = 1.5
+"""Extra frame density at the block's corners, relative to in front of a facade."""
+
+
 def drone_standoff_m(building_height: float) -> float:
-    """Horizontal distance of the passes from the facades, metres: the facade fills the view."""
-    return float(np.clip(0.9 * building_height, 10.0, 25.0))
+    """Horizontal distance of the passes from the nearest facade, metres: the block fills the view."""
+    return float(np.clip(1.2 * building_height, 12.0, 30.0))
+
+
+def _standoff_point(centre, half, direction, D):
+    """Where the ray from ``centre`` along ``direction`` is ``D`` from the rectangle (half sizes ``half``)."""
+    lo, hi = 0.0, float(np.hypot(*half)) + D + 1.0
+    for _ in range(60):  # bisection: distance to the rectangle grows monotonically along the ray
+        mid = 0.5 * (lo + hi)
+        off = np.maximum(np.abs(direction * mid) - half, 0.0)
+        lo, hi = (mid, hi) if np.hypot(*off) < D else (lo, mid)
+    return centre + direction * 0.5 * (lo + hi)
 
 
 def drone_path(footprint: np.ndarray, building_height: float, pass_heights, circle_height: float, n: int,
                rng: np.random.Generator) -> list[Pose]:
     """Five passes around the block at ``pass_heights`` (metres) and a circle above it looking down.
 
-    Each pass follows the facades at a fixed stand-off (straight along each facade, round at the
-    corners, more frames where the view turns); the circle (about a fifth of the frames) looks at
-    the block's middle from ``circle_height``.
+    Each pass keeps ``drone_standoff_m`` from the nearest facade (straight along each facade, round
+    at the corners) and looks at the block's middle. Frames are spread by angle about the block,
+    denser toward the corners, where the view of both facades changes fastest (spread evenly by
+    distance, or even by angle, SIFT fails to match across the corners with 24 frames a pass).
+    The circle (about a fifth of the frames) looks down at the block from ``circle_height``.
     """
     lo, hi = footprint.min(axis=0), footprint.max(axis=0)
+    centre2, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     D = drone_standoff_m(building_height)
     n_circle = max(1, int(round(0.2 * n)))
     n_pass = n - n_circle
     per_pass = [n_pass // len(pass_heights) + (1 if i < n_pass % len(pass_heights) else 0)
                 for i in range(len(pass_heights))]
-    # Dense rounded rectangle around the block, parametrised by arc length plus turn.
-    pts, looks, vlen = [], [], []
-    sx, sy = hi - lo
-    corners = [(hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1]), (lo[0], lo[1])]
-    sides = [((lo[0] + sx / 2, lo[1] - D), (1.0, 0.0), sx / 2), ((hi[0] + D, lo[1]), (0.0, 1.0), sy),
-             ((hi[0], hi[1] + D), (-1.0, 0.0), sx), ((lo[0] - D, hi[1]), (0.0, -1.0), sy),
-             ((lo[0], lo[1] - D), (1.0, 0.0), sx / 2)]
-    turn_weight = 0.6 * D  # metres of "path" per radian of turn
-    for si, (p0, d, length) in enumerate(sides):
-        m = max(2, int(length * 10))
-        for t in np.arange(m) / m:
-            pts.append(np.array(p0) + np.array(d) * length * t)
-            looks.append(np.array([-d[1], d[0]]))  # inward: the block is on the left
-            vlen.append(length / m)
-        if si < 4:
-            c = np.array(corners[si])
-            a0 = np.arctan2(-looks[-1][1], -looks[-1][0])
-            for t in np.arange(40) / 40:
-                a = a0 + t * np.pi / 2
-                pts.append(c + D * np.array([np.cos(a), np.sin(a)]))
-                looks.append(-np.array([np.cos(a), np.sin(a)]))
-                vlen.append((D + turn_weight) * (np.pi / 2) / 40)
-    pts, looks = np.array(pts), np.array(looks)
-    cum = np.concatenate([[0.0], np.cumsum(vlen)[:-1]])
-    total = float(np.sum(vlen))
+    # Around a corner the view of both facades changes fastest: frames are denser there.
+    grid = np.linspace(-np.pi / 2, 1.5 * np.pi, 3601)
+    corner = np.arctan2(half[1] + D / np.sqrt(2), half[0] + D / np.sqrt(2))
+    density = np.ones_like(grid)
+    for c in (corner, np.pi - corner, np.pi + corner, -corner):
+        gap = np.angle(np.exp(1j * (grid - c)))
+        density += CORNER_DENSITY * np.exp(-(gap / np.radians(20.0)) ** 2)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(grid))])
+    cdf /= cdf[-1]
     poses = []
     for h, count in zip(pass_heights, per_pass):
-        target_z = float(np.clip(h - 1.5, 1.0, building_height - 3.0))
+        target_z = float(np.clip(h - 1.5, 0.3 * building_height, building_height - 3.0))
         for k in range(count):
-            i = int(np.searchsorted(cum, total * k / count, side="right") - 1)
-            eye = np.array([*(pts[i] + rng.normal(0, 0.15, 2)), h + rng.normal(0, 0.1)])
-            d = np.array([looks[i][0] * D, looks[i][1] * D, target_z - eye[2]])
-            poses.append(jittered_pose(eye, d, rng.normal(0, np.radians(2)), rng.normal(0, np.radians(1.5)),
-                                       rng.normal(0, np.radians(1))))
-    centre = np.array([*(0.5 * (lo + hi)), 0.3 * building_height])
-    radius = 0.5 * float(np.hypot(sx, sy)) + 0.6 * D
+            a = float(np.interp(k / count, cdf, grid))
+            u = np.array([np.cos(a), np.sin(a)])
+            p = _standoff_point(centre2, half, u, D)
+            eye = np.array([*(p + rng.normal(0, 0.15, 2)), h + rng.normal(0, 0.1)])
+            target = np.array([*centre2, target_z])
+            poses.append(jittered_pose(eye, target - eye, rng.normal(0, np.radians(2)),
+                                       rng.normal(0, np.radians(1.5)), rng.normal(0, np.radians(1))))
+    centre = np.array([*centre2, 0.3 * building_height])
+    radius = float(np.hypot(*half)) + 0.6 * D
     for k in range(n_circle):
         a = -np.pi / 2 + 2 * np.pi * k / n_circle
         eye = np.array([centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a), circle_height])

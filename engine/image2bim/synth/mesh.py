@@ -15,8 +15,8 @@ from .. import labels as L
 
 # Materials choose the procedural texture (texture.py); labels are what the masks say.
 M_SKY, M_WALL, M_PANE, M_LEAF, M_FLOOR, M_CEILING = 0, 1, 2, 3, 4, 5
-M_WINDOW_REVEAL, M_DOOR_REVEAL, M_FURNITURE, M_GROUND, M_ROOF, M_PLAIN_WALL, M_PLAIN_CEILING = \
-    6, 7, 8, 9, 10, 11, 12
+M_WINDOW_REVEAL, M_DOOR_REVEAL, M_FURNITURE, M_GROUND, M_ROOF, M_PLAIN_WALL, M_PLAIN_CEILING, M_FACADE = \
+    6, 7, 8, 9, 10, 11, 12, 13
 
 
 @dataclass(frozen=True)

@@ -104,7 +104,9 @@ class Renderer:
             nh = ans["primitive_normals"].numpy()[sel]
             points = pose.center.astype(np.float32) + th[:, None] * dh
             cos_view = np.einsum("ij,ij->i", nh, dh) * inv_len[sel]
-            slant = np.maximum(np.abs(cos_view), 0.2)
+            # A pixel on a slanted surface is long one way only; the geometric mean of its two sides
+            # keeps grazing floors and ground detailed (features with parallax) yet unaliased.
+            slant = np.sqrt(np.maximum(np.abs(cos_view), 0.05))
             footprint = th / np.float32(K.fx) / slant  # one pixel on the surface, metres
             light = (np.asarray(LIGHT_DIRECTION) / np.linalg.norm(LIGHT_DIRECTION)).astype(np.float32)
             # Two-sided: the side the camera sees faces against the ray.

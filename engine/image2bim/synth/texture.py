@@ -19,8 +19,10 @@ OCTAVES = 7
 SPOT_OCTAVE = 3
 """The octave (4 cycles per metre) whose peaks become sharp-edged dark blotches."""
 
-#: material -> (base RGB 0..1, textured, contrast)
+#: material -> (base RGB 0..1, textured, contrast[, frequency scale]); exterior surfaces are seen
+#: from 20-40 m, so their pattern is coarser (at full scale it would fade out to flat blur).
 MATERIALS = {
+    M.M_FACADE: ((0.80, 0.74, 0.62), True, 1.0, 0.35),
     M.M_WALL: ((0.80, 0.74, 0.62), True, 1.0),
     M.M_PANE: ((0.45, 0.58, 0.68), True, 0.8),
     M.M_LEAF: ((0.55, 0.36, 0.22), True, 0.9),
@@ -29,8 +31,8 @@ MATERIALS = {
     M.M_WINDOW_REVEAL: ((0.88, 0.88, 0.90), True, 0.6),
     M.M_DOOR_REVEAL: ((0.40, 0.30, 0.22), True, 0.7),
     M.M_FURNITURE: ((0.35, 0.45, 0.40), True, 1.1),
-    M.M_GROUND: ((0.42, 0.46, 0.32), True, 1.1),
-    M.M_ROOF: ((0.45, 0.42, 0.42), True, 1.0),
+    M.M_GROUND: ((0.42, 0.46, 0.32), True, 1.1, 0.5),
+    M.M_ROOF: ((0.45, 0.42, 0.42), True, 1.0, 0.5),
     M.M_PLAIN_WALL: ((0.78, 0.78, 0.76), False, 0.0),
     M.M_PLAIN_CEILING: ((0.90, 0.90, 0.90), False, 0.0),
 }
@@ -99,7 +101,8 @@ def albedo(points: np.ndarray, materials: np.ndarray, footprint_m: np.ndarray) -
     out = np.zeros((len(points), 3), dtype=np.float32)
     for mat in np.unique(materials):
         sel = np.nonzero(materials == mat)[0]
-        base, textured, contrast = MATERIALS.get(int(mat), ((0.5, 0.5, 0.5), True, 1.0))
+        base, textured, contrast, *rest = MATERIALS.get(int(mat), ((0.5, 0.5, 0.5), True, 1.0))
+        scale = rest[0] if rest else 1.0
         colour = np.broadcast_to(np.asarray(base, np.float32), (len(sel), 3)).copy()
         if textured:
             p, fp = points[sel].astype(np.float32), footprint_m[sel].astype(np.float32)
@@ -107,7 +110,7 @@ def albedo(points: np.ndarray, materials: np.ndarray, footprint_m: np.ndarray) -
             signal = np.zeros(len(sel), dtype=np.float32)
             tint = dark = None
             for k in range(OCTAVES):
-                freq = BASE_FREQUENCY * 2**k
+                freq = scale * BASE_FREQUENCY * 2**k
                 w = _fade(freq, fp)
                 live = w > 0
                 if live.all():
