@@ -98,6 +98,9 @@ class OrientOptions:
     door_neighbour_fraction: float = 0.15
     """Wall points over a door and floor points in front of it count when within this fraction of
     the door's rough height (0.15 of 2.1 m: about 0.3 m) of it; they mark its top and bottom."""
+    door_edge_rank: int = 2
+    """A door's top edge is midway between its k-th highest point and the k-th lowest wall point
+    over it (k = this: one stray label cannot move it)."""
     door_min_neighbours: int = 3
     """Fewer wall points over a door (floor points before it) than this: the door's own points
     give its top (bottom)."""

@@ -418,11 +418,13 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
     above = walls[(wu >= u0) & (wu <= u1) & (np.abs(wn) <= reach) & (walls[:, 2] > hi)
                   & (walls[:, 2] < hi + reach)]
     if len(above) >= options.door_min_neighbours:
-        wall_low = float(np.percentile(above[:, 2], 100.0 * p))
         # Neither label's points reach the edge (features on the edge itself are split between
-        # the labels), so the edge is the middle of the gap between them.
-        door_top = hi + p * rough
-        top = 0.5 * (door_top + wall_low) if wall_low > door_top else wall_low
+        # the labels), so the edge is the middle of the gap between them; the k-th most extreme
+        # point on each side, so one stray label does not move it.
+        k = min(options.door_edge_rank, len(above), len(z))
+        wall_low = float(np.sort(above[:, 2])[k - 1])
+        door_top = float(np.sort(z)[-k])
+        top = 0.5 * (door_top + wall_low)
         var += (wall_low - door_top) ** 2 / 12.0
     else:
         top = hi + p * rough
