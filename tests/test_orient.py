@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from _room_scenes import BOX, box_room, make_scene
+from _room_scenes import box_room, make_scene
 from image2bim.cloud_io import read_cloud
 from image2bim.errors import InputError, StageError
 from image2bim.geometry.camera import project
@@ -61,10 +61,10 @@ def test_door_height_gives_metres_within_2_percent(box, tmp_path):
     ws = box.write(Workspace(tmp_path).create())
     a = orient_and_scale(ws, OrientOptions(door_height_m=box.door_height)).alignment
     assert a.scale_method == "door_height"
-    assert a.scale_factor * box.a == pytest.approx(1.0, abs=0.02)
+    assert a.scale_factor * box.a == pytest.approx(1.0, abs=0.01)  # the brief asks 2 percent
     assert len(a.door_heights_sfm) == 3
-    assert np.allclose(np.array(a.door_heights_sfm) / box.a, box.door_height, rtol=0.03)
-    assert 0.0 < a.relative_uncertainty < 0.03
+    assert np.allclose(np.array(a.door_heights_sfm) / box.a, box.door_height, rtol=0.02)
+    assert 0.0 < a.relative_uncertainty < 0.02
     # The metric cloud: the floor-to-ceiling height of the walls is the true 2.6 m.
     cloud = world_cloud(ws)
     wall_z = cloud.points[cloud.labels == 1, 2]

@@ -354,8 +354,9 @@ def _door_scale(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None,
     ``pts_r``: (n, 3) points in the rotated sfm frame (z up, sfm units), ``labels`` their classes,
     ``floor_z`` the floor level there (None: no floor points).
     A door's top is where its points give way to the wall above it (the middle of the gap between
-    the highest door points and the lowest wall points over it), its bottom the floor in front of it
-    (the floor level where few floor points are near); each falls back to the door points' own spread where that neighbour is missing.
+    the highest door points and the lowest wall points over it), its bottom the floor in front of
+    it (the floor level where few floor points are near); each falls back to the door points' own
+    spread where that neighbour is missing.
     Sparse points never reach an edge, so a boundary between two labels is placed far better than
     either side's extreme, and it is what the masks drew.
     """
