@@ -93,6 +93,14 @@ def test_walls_reach_the_floor_and_ceiling_their_points_stop_short_of(tmp_path):
         assert w.base_z > 0.15 and w.base_z + w.height < 2.45
 
 
+def test_a_noisy_cloud_gives_duplicate_planes_that_merge(tmp_path):
+    # With 5 cm noise the points beyond a face's 5 cm band form more planes on the same walls.
+    sc = box_room(seed=21, noise=0.05)
+    ws, res = _run(sc, tmp_path)
+    assert res.counts["planes"] > 4 and len(res.walls) == 4
+    _check_faces(res.walls, _true_in_estimate(sc, ws), offset_m=0.02, angle_deg=1.0, corner_m=0.05)
+
+
 def test_l_room_gives_six_walls_with_closed_corners(tmp_path):
     sc = make_scene(polygon_segments(L_ROOM), L_ROOM, doors=[(1, 0.6, 0.9)], windows=[(4, 0.8, 1.2, 0.9, 2.1)],
                     seed=12)
