@@ -275,10 +275,11 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
         camera_mode = pycolmap.CameraMode.PER_IMAGE
 
     extraction = pycolmap.FeatureExtractionOptions()
-    extraction.num_threads = options.feature_threads
+    threads = options.feature_threads if options.feature_threads > 0 else _cores()
+    extraction.num_threads = threads  # an explicit count also avoids pycolmap's "all threads" warning
     extraction.sift.max_num_features = options.max_num_features
     matching = pycolmap.FeatureMatchingOptions()
-    matching.num_threads = options.feature_threads
+    matching.num_threads = threads
     verification = pycolmap.TwoViewGeometryOptions()
     verification.ransac.random_seed = options.seed  # per pair, so any thread gives the same result
     names = [f.path.name for f in frames]
@@ -314,6 +315,14 @@ def _features_and_matches(ws, frames, image_dir, options, fingerprint, progress,
             tmp.unlink()
     write_json(record, made_with)
     return database, seconds, False
+
+
+def _cores() -> int:
+    """CPU cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _pairs(names: list[str], options: PosesOptions) -> list[tuple[str, str]] | None:
