@@ -10,8 +10,14 @@ Kinds (``KINDS``):
   ``l-room``      L-shaped interior (six walls), 3-4 windows, 1-2 doors;
   ``angled-room`` four walls, one of them 10-20 degrees off square;
   ``facade``      exterior block (about 30 x 12 m, 5 storeys) with >= 100 windows and 2-4 doors;
-  ``plain-room``  rectangular interior with untextured walls and ceiling, a textured floor and a few
-                  furniture boxes (label 0), for the NeRF backend.
+  ``plain-room``  rectangular interior with untextured walls and ceiling, a textured floor and 4-7
+                  furniture boxes (label 0), 1-2 windows, 1 door, for the NeRF backend; its walk
+                  looks 20 degrees down so SIFT still finds the floor and furniture.
+
+Facade flight: passes at the paper's 2, 8, 14, 20 and 28 m scaled by building height / 28 m
+(no lower than 1.5 m) and the circle at 38 m scaled likewise (``info["pass_heights_m"]``,
+``info["circle_height_m"]`` in scene.json); the standoff is 1.2 x the building height
+(12-30 m).
 
 Ground truth: walls are the MEASURED FACE lines the cameras see (inner faces for interiors,
 outer faces for the facade) with ``normal`` toward the camera side, ``base_z`` 0, ``height`` and

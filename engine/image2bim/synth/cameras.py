@@ -1,7 +1,15 @@
 """Camera paths: a hand-held walk through a room and the paper's drone flight around a block.
 
 Poses are ``cam_from_world`` (OpenCV camera frame, world metres, z up), ordered along the path so
-consecutive frames overlap strongly (what sequential matching expects).
+consecutive frames overlap strongly (what sequential matching expects). A path is spread over the
+number of frames asked for, so 20 frames are not the first 20 of 40.
+
+- ``walk_path``: one loop ``WALK_INSET_M`` inside the walls at 1.5-1.7 m eye height, looking
+  across the room (the inward normal of the path blended with the direction to the room's
+  centroid, smoothed over a metre at the corners), a few degrees down, with small random jitter
+  of position (3 cm), yaw and pitch (3 degrees) and roll (2 degrees).
+- ``drone_path``: the paper's flight (section 3.1.1): five passes around the block at the
+  paper's heights scaled to the building and a circle above it looking down.
 """
 
 from __future__ import annotations
