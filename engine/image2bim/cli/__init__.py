@@ -22,6 +22,7 @@ COMMANDS = [
     "bench",
     "validate",
     "evaluate",
+    "export_nerfstudio",
     "models",
     "serve",
 ]
