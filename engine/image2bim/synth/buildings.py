@@ -39,7 +39,8 @@ import numpy as np
 from .. import __version__, labels as L
 from ..geometry.camera import Pose
 from . import cameras
-from .mesh import (Hole, Mesh, MeshBuilder, add_wall, M_CEILING, M_FACADE, M_FLOOR, M_FURNITURE, M_GROUND,
+from .mesh import (Hole, Mesh, MeshBuilder, add_wall, M_CEILING, M_FACADE, M_FACADE_LEAF, M_FACADE_PANE,
+                   M_FLOOR, M_FURNITURE, M_GROUND,
                    M_PLAIN_CEILING, M_PLAIN_WALL, M_ROOF, M_WALL)
 
 KINDS = ("room", "l-room", "angled-room", "facade", "plain-room")
@@ -296,7 +297,8 @@ def _facade(seed, rng) -> Building:
     for i, w in enumerate(walls):
         holes = [Hole(o.u0, o.u1, o.v0, o.v1, L.WINDOW if o.kind == "window" else L.DOOR, o.depth)
                  for o in openings if o.wall == i]
-        add_wall(mb, w.start, w.end, -w.normal, 0.0, w.height, w.thickness, holes, wall_material=M_FACADE)
+        add_wall(mb, w.start, w.end, -w.normal, 0.0, w.height, w.thickness, holes, wall_material=M_FACADE,
+                 pane_material=M_FACADE_PANE, leaf_material=M_FACADE_LEAF)
     g = 250.0
     mb.add_quad((-g, -g, 0), (g, -g, 0), (g, g, 0), (-g, g, 0), L.FLOOR, M_GROUND)
     t, rz = thickness, height - 0.5

@@ -17,6 +17,7 @@ from .. import labels as L
 M_SKY, M_WALL, M_PANE, M_LEAF, M_FLOOR, M_CEILING = 0, 1, 2, 3, 4, 5
 M_WINDOW_REVEAL, M_DOOR_REVEAL, M_FURNITURE, M_GROUND, M_ROOF, M_PLAIN_WALL, M_PLAIN_CEILING, M_FACADE = \
     6, 7, 8, 9, 10, 11, 12, 13
+M_FACADE_PANE, M_FACADE_LEAF = 14, 15
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,7 @@ class Hole:
 
 def add_wall(mb: MeshBuilder, start, end, solid_side, base_z: float, height: float, thickness: float,
              holes: list[Hole], extend_start: float = 0.0, extend_end: float = 0.0,
-             wall_material: int = M_WALL) -> None:
+             wall_material: int = M_WALL, pane_material: int = M_PANE, leaf_material: int = M_LEAF) -> None:
     """The wall solid: both faces with holes, reveals, panes/leaves, end caps and top.
 
     start, end : (2,) plan points of the measured face line, metres.
@@ -110,7 +111,7 @@ def add_wall(mb: MeshBuilder, start, end, solid_side, base_z: float, height: flo
                             P(us[i], vs[j + 1], w), L.WALL, wall_material)
     for h in holes:
         reveal = M_WINDOW_REVEAL if h.label == L.WINDOW else M_DOOR_REVEAL
-        pane = M_PANE if h.label == L.WINDOW else M_LEAF
+        pane = pane_material if h.label == L.WINDOW else leaf_material
         t = thickness
         mb.add_quad(P(h.u0, h.v0, 0), P(h.u0, h.v1, 0), P(h.u0, h.v1, t), P(h.u0, h.v0, t), h.label, reveal)
         mb.add_quad(P(h.u1, h.v0, 0), P(h.u1, h.v1, 0), P(h.u1, h.v1, t), P(h.u1, h.v0, t), h.label, reveal)

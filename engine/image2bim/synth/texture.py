@@ -23,6 +23,9 @@ SPOT_OCTAVE = 3
 #: from 20-40 m, so their pattern is coarser (at full scale it would fade out to flat blur).
 MATERIALS = {
     M.M_FACADE: ((0.80, 0.74, 0.62), True, 1.0, 0.35),
+    # Doors and panes are small from the drone: strong, mid-sized blotches still give SIFT points.
+    M.M_FACADE_PANE: ((0.40, 0.55, 0.68), True, 1.3, 0.7),
+    M.M_FACADE_LEAF: ((0.60, 0.38, 0.22), True, 1.5, 0.7),
     M.M_WALL: ((0.80, 0.74, 0.62), True, 1.0),
     M.M_PANE: ((0.45, 0.58, 0.68), True, 0.8),
     M.M_LEAF: ((0.55, 0.36, 0.22), True, 0.9),
