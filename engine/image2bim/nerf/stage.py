@@ -193,6 +193,7 @@ def _model(ws, options, frames, views, masks):
     from .sampling import SceneBox
     from .train import NerfModel, load_view_data
 
+    device = _device(options.device)
     point_ids, points = sfm_points(ws)
     if len(points) < 4:
         raise StageError(STAGE, f"{model_dir(ws)}: {len(points)} SfM points are too few for a scene box")
@@ -200,7 +201,7 @@ def _model(ws, options, frames, views, masks):
     data = load_view_data(views, {f.name: f.path for f in frames}, masks, options.holdout_every)
     obs = sfm_observations(ws, data.names, data.centres.numpy(), point_ids, points) \
         if options.depth_weight > 0 else None
-    return NerfModel(options, box, data, _device(options.device), obs)
+    return NerfModel(options, box, data, device, obs)
 
 
 def load_model(ws: Workspace, options: NerfOptions = NerfOptions()):
