@@ -53,7 +53,9 @@ class HashGrid(nn.Module):
         frac = scaled - base
         # Per axis, the two corner coordinates (n, L, 3, 2) and their linear weights; the 8 corners
         # are broadcast products of these, which costs far less than building (n, L, 8, 3) tensors.
-        coord = base.to(torch.int64)[..., None] + torch.arange(2, device=x.device)
+        # At x = 1 the upper corner (weight 0) would lie past the dense table: clamp it onto the last vertex.
+        coord = torch.minimum(base.to(torch.int64)[..., None] + torch.arange(2, device=x.device),
+                              self.resolution[None, :, None, None])
         weight = torch.stack([1.0 - frac, frac], -1)
         side = (self.resolution + 1)[None, :, None]
         dense_index = (coord[:, :, 0, :, None, None] + side[..., None, None] * coord[:, :, 1, None, :, None]
