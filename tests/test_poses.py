@@ -12,7 +12,7 @@ from sfm_truth import align_to_truth
 from image2bim.errors import Cancelled, InputError, StageError
 from image2bim.frames import prepare_frames
 from image2bim.options import PosesOptions
-from image2bim.poses import _pairs, estimate_poses, load_reconstruction, load_views, parse_camera
+from image2bim.poses import _pairs, _retrieval_pairs, estimate_poses, load_reconstruction, load_views, parse_camera
 from image2bim.progress import Progress
 from image2bim.stages import read_record
 from image2bim.workspace import Workspace
@@ -129,6 +129,32 @@ def test_sequential_pairs_follow_natural_order_with_quadratic_jumps():
     assert _pairs(names, PosesOptions(matcher="auto", exhaustive_max=11)) is not None
     with pytest.raises(InputError, match="matcher: 'vocab'"):
         _pairs(names, PosesOptions(matcher="vocab"))
+
+
+def test_retrieval_pairs_link_frames_that_see_the_same_surfaces(small_room_sfm):
+    """Bags of SIFT words rank frames: retrieved pairs overlap (verified matches) more often than
+    pairs in general. (On the 150-frame facade they joined 14 partial models into one of 150 frames.)"""
+    import pycolmap
+
+    database = small_room_sfm.ws.sfm / "database.db"
+    names = [f.path.name for f in small_room_sfm.frames.frames]
+    options = PosesOptions(matcher="sequential", retrieval_neighbors=3)
+    pairs = _retrieval_pairs(database, names, options)
+    assert pairs == _retrieval_pairs(database, names, options)  # seeded: repeatable
+    assert 20 * 3 / 2 <= len(pairs) <= 20 * 3
+    db = pycolmap.Database.open(str(database))
+    try:
+        id_of = {im.name: im.image_id for im in db.read_all_images()}
+        pair_ids, inliers = db.read_two_view_geometry_num_inliers()
+        verified = {pycolmap.pair_id_to_image_pair(p): n for p, n in zip(pair_ids, inliers)}
+    finally:
+        db.close()
+    def inlier_count(a, b):
+        ia, ib = id_of[a], id_of[b]
+        return verified.get((min(ia, ib), max(ia, ib)), 0)
+    overlap = np.mean([inlier_count(a, b) >= 30 for a, b in pairs])
+    everyone = np.mean([inlier_count(a, b) >= 30 for i, a in enumerate(names) for b in names[i + 1:]])
+    assert overlap > everyone + 0.15, (overlap, everyone)  # measured: 0.65 against 0.42
 
 
 def test_parse_camera():

@@ -34,6 +34,11 @@ class PosesOptions:
     """``auto`` matches every pair up to this many images, sequentially above."""
     sequential_overlap: int = 10
     """Sequential matching: each frame is matched with this many following frames (plus 2, 4, 8, ... on)."""
+    retrieval_neighbors: int = 10
+    """Sequential matching also pairs each frame with this many most similar frames (bag of SIFT words),
+    which links passes at other heights and a walk's loop; 0: off."""
+    retrieval_words: int = 256
+    """Visual words of that retrieval's vocabulary, clustered from the frames' own descriptors."""
     max_num_features: int = 8192
     """SIFT features per image."""
     min_registered_fraction: float = 0.5
