@@ -28,3 +28,24 @@ def test_so3_exp_matches_rodrigues():
                          dtype=torch.float64)
     R = _so3_exp(omega).numpy()
     np.testing.assert_allclose(R, Rotation.from_rotvec(omega.numpy()).as_matrix(), atol=1e-9)
+
+
+@pytest.mark.slow
+def test_pose_refinement_learns_corrections_for_training_views_only(tiny_room, tmp_path):
+    from image2bim.frames import load_frames
+    from image2bim.nerf.stage import _model
+    from image2bim.nerf.train import train
+    from image2bim.options import NerfOptions, replace
+    from image2bim.poses import load_views
+
+    from .conftest import truth_workspace
+
+    ws, _ = truth_workspace(tiny_room, tmp_path / "ws")
+    options = replace(NerfOptions.preset("cpu-test"), steps=8, pose_refinement=True, pose_learning_rate=1e-3)
+    frames = load_frames(ws)
+    model = _model(ws, options, frames, load_views(ws), {f.name: ws.mask_path(f.name) for f in frames})
+    result = train(model, tmp_path / "ck.pt", {"test": 1})
+    moved = model.pose_deltas.detach().abs().sum(1)
+    assert result.steps == 8 and len(result.losses) == 8
+    assert bool((moved[model.data.train] > 0).all()) and bool((moved[~model.data.train] == 0).all())
+    assert float(moved.max()) < 0.1  # small corrections after a few steps
