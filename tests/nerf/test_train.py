@@ -32,18 +32,15 @@ def test_so3_exp_matches_rodrigues():
 
 @pytest.mark.slow
 def test_pose_refinement_learns_corrections_for_training_views_only(tiny_room, tmp_path):
-    from image2bim.frames import load_frames
-    from image2bim.nerf.stage import _model
+    from image2bim.nerf.stage import build_model
     from image2bim.nerf.train import train
     from image2bim.options import NerfOptions, replace
-    from image2bim.poses import load_views
 
     from .conftest import truth_workspace
 
     ws, _ = truth_workspace(tiny_room, tmp_path / "ws")
     options = replace(NerfOptions.preset("cpu-test"), steps=8, pose_refinement=True, pose_learning_rate=1e-3)
-    frames = load_frames(ws)
-    model = _model(ws, options, frames, load_views(ws), {f.name: ws.mask_path(f.name) for f in frames})
+    model = build_model(ws, options)
     result = train(model, tmp_path / "ck.pt", {"test": 1})
     moved = model.pose_deltas.detach().abs().sum(1)
     assert result.steps == 8 and len(result.losses) == 8

@@ -204,13 +204,18 @@ def _model(ws, options, frames, views, masks):
     return NerfModel(options, box, data, device, obs)
 
 
+def build_model(ws: Workspace, options: NerfOptions = NerfOptions()):
+    """An untrained ``train.NerfModel`` for the views of ``ws`` (box, data, SfM depth observations)."""
+    frames = load_frames(ws)
+    return _model(ws, options, frames, load_views(ws), {f.name: ws.mask_path(f.name) for f in frames})
+
+
 def load_model(ws: Workspace, options: NerfOptions = NerfOptions()):
     """The trained ``train.NerfModel`` of an earlier ``build_nerf_cloud`` with these options (to render
     views: ``model.render_view(i)``); raises StageError when ``ws.nerf`` holds no finished checkpoint."""
     import torch
 
-    frames = load_frames(ws)
-    model = _model(ws, options, frames, load_views(ws), {f.name: ws.mask_path(f.name) for f in frames})
+    model = build_model(ws, options)
     path = ws.nerf / "checkpoint.pt"
     if not path.exists():
         raise StageError(STAGE, f"{path}: no checkpoint; run the nerf stage first")
