@@ -152,6 +152,9 @@ class WallOptions:
     merge_distance_m: float = 0.1
     """... and this distance of each other's line, overlapping along it, are one wall, metres
     (paper's duplicate filter: 0.1)."""
+    shadow_ratio: float = 0.1
+    """A face within ransac_distance_m behind or before a parallel face with 1 / this times its
+    points (and mostly beside it) is part of that wall's RANSAC band and dropped."""
     end_percentile: float = 0.0
     """Face line ends at this and 100 minus this percentile of the points along it, percent
     (paper: 0, the extreme projections)."""

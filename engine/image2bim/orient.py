@@ -416,8 +416,9 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
 
     wu = (walls[:, :2] - centre) @ along
     wn = (walls[:, :2] - centre) @ across
+    # Sparse clouds leave gaps, so look higher above the door than across it.
     above = walls[(wu >= u0) & (wu <= u1) & (np.abs(wn) <= reach) & (walls[:, 2] > hi)
-                  & (walls[:, 2] < hi + reach)]
+                  & (walls[:, 2] < hi + 2.0 * reach)]
     if len(above) >= options.door_min_neighbours:
         # Neither label's points reach the edge (features on the edge itself are split between
         # the labels), so the edge is the middle of the gap between them; the k-th most extreme
@@ -432,11 +433,12 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
         var += p * (1.0 - p) * rough ** 2 / len(z)
 
     fd = np.linalg.norm(floor[:, :2] - centre, axis=1) if len(floor) else np.zeros(0)
-    below = floor[(fd <= reach + 0.5 * (u1 - u0)) & (floor[:, 2] < lo + reach)] if len(floor) else floor
+    near = max(reach + 0.5 * (u1 - u0), 0.5 * rough)
+    below = floor[(fd <= near) & (floor[:, 2] < lo + reach)] if len(floor) else floor
     if len(below) >= options.door_min_neighbours:
         bottom = float(np.median(below[:, 2]))
         var += float(np.var(below[:, 2])) / len(below)
-    elif floor_z is not None and abs(floor_z - lo) <= reach:
+    elif floor_z is not None and -reach <= lo - floor_z <= 2.0 * reach:  # doors stand on the floor
         bottom = floor_z
     else:
         bottom = lo - p * rough

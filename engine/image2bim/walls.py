@@ -25,7 +25,8 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
 3. a face's points are split along the line where they leave a gap wider than ``max_gap_m``, so
    collinear walls become separate walls; each piece is refitted;
 4. near-duplicate faces (within ``merge_angle_deg`` and ``merge_distance_m``, overlapping) are
-   merged, as the paper's Revit step does (0.1 m, 5 degrees);
+   merged, as the paper's Revit step does (0.1 m, 5 degrees); a weak face within the 0.3 m band
+   of a much stronger parallel one (``shadow_ratio``) is part of that wall and dropped;
 5. per wall: the face line's ends are the extreme projections of its points on the line (the
    paper's PCA line; ``end_percentile`` for robust ends), extended over wall points on the face
    that the outlier filter dropped where a sparse cloud thins out (``end_extend_step_m``); base
@@ -152,7 +153,7 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
     pts, conf = _clean(wall.points, wall.confidence.astype(float), options)
     faces = _ransac_faces(pts, conf, options, progress)
     pieces = [p for f in faces for p in _split(f, options)]
-    pieces = _merge_duplicates(pieces, options)
+    pieces = _drop_shadows(_merge_duplicates(pieces, options), options)
     if not pieces:
         raise StageError(STAGE, f"no wall found; no vertical plane with at least {options.min_points} "
                          f"points among the {len(pts)} wall points of {ws.cloud}")
@@ -309,6 +310,36 @@ def _merge_duplicates(faces: list[_Face], options: WallOptions) -> list[_Face]:
             if merged:
                 break
     return faces
+
+
+def _drop_shadows(faces: list[_Face], options: WallOptions) -> list[_Face]:
+    """Drop weak faces inside a much stronger parallel face's RANSAC band.
+
+    The paper's wall is every point within ``ransac_distance_m`` of its plane; we keep only the
+    face band, so what lies a little behind a face (window frames and panes voted "wall" at the
+    openings' edges) can come back as a plane of its own. Such a face, parallel within
+    ``merge_angle_deg``, within ``ransac_distance_m`` and overlapping a face with at least
+    ``1 / shadow_ratio`` times its points, is part of that wall. Two faces of one thick wall
+    (both seen) hold comparable numbers of points and stay.
+    """
+    cos_tol = math.cos(math.radians(options.merge_angle_deg))
+    keep = []
+    for i, f in enumerate(faces):
+        mid = f.points[:, :2].mean(axis=0)
+        shadowed = False
+        for j, g in enumerate(faces):
+            if j == i or len(f.points) > options.shadow_ratio * len(g.points) or abs(f.n @ g.n) < cos_tol:
+                continue
+            if abs(mid @ g.n - g.rho) > options.ransac_distance_m:
+                continue
+            lo, hi = g.extent()
+            s = f.points[:, :2] @ g.u
+            if min(hi, s.max()) - max(lo, s.min()) > 0.5 * np.ptp(s):
+                shadowed = True
+                break
+        if not shadowed:
+            keep.append(f)
+    return keep
 
 
 def _to_wall(face: _Face, raw: np.ndarray, options: WallOptions) -> Wall:
