@@ -77,3 +77,54 @@ def test_run_refuses_a_malformed_camera(tmp_path, capsys):
     code = main(["run", str(tmp_path), "--out", str(tmp_path / "out"), "--camera", "500,500,320"])
     assert code == 2
     assert "--camera" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_an_external_cloud_in_the_paper_palette_replaces_the_cloud_stage(room_run, tmp_path):
+    """The nerfstudio route: a PLY whose classes are the paper's interior colours, no label field."""
+    import numpy as np
+
+    from image2bim.cloud_io import read_cloud
+    from image2bim.labels import PALETTES
+
+    scene, first, _ = room_run
+    cloud = read_cloud(first.workspace.cloud)
+    colours = np.zeros((len(cloud), 3), np.uint8)
+    for cid, rgb in PALETTES["paper-interior"].items():
+        colours[cloud.labels == cid] = rgb
+    ply = tmp_path / "ns_export.ply"
+    n = len(cloud)
+    header = (f"ply\nformat ascii 1.0\nelement vertex {n}\nproperty float x\nproperty float y\n"
+              "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n")
+    rows = "\n".join(f"{p[0]:.6f} {p[1]:.6f} {p[2]:.6f} {c[0]} {c[1]} {c[2]}" for p, c in zip(cloud.points, colours))
+    ply.write_text(header + rows + "\n")
+
+    out = tmp_path / "ws"
+    shutil.copytree(first.workspace.root, out)
+    from dataclasses import replace
+
+    options = RunOptions(poses=small_room_options(first), frames=replace(RunOptions().frames, label_format="paper-interior"))
+    options = replace(options, orient=replace(options.orient, door_height_m=door_height_of(scene)))
+    # No masks: --labels speaks of the cloud's colours, and openings come from its labelled points.
+    run = run_pipeline(scene.out_dir / "images", out, masks=None, options=options, cloud=ply)
+    assert run.backend == "external"
+    assert "segment" not in [s.name for s in run.stages]
+    assert json.loads((out / "openings.json").read_text())["method"] == "dbscan"
+    doc = load_bim(run.bim_json)
+    assert doc["source"]["backend"] == "external"
+    metrics = evaluate(doc, load_bim(scene.out_dir / "gt_bim.json"))
+    assert metrics.walls.matched == 4
+    assert metrics.windows.found == metrics.windows.true
+
+
+def small_room_options(run):
+    """The poses options the shared workspace was made with (read back from its stage record)."""
+    from image2bim.stages import read_record
+
+    rec = read_record(run.workspace, "poses")["fingerprint"]["options"]
+    rec["camera"] = tuple(rec["camera"]) if rec.get("camera") else None
+    return PosesOptions(**rec)
+
+
+def door_height_of(scene):
+    return json.loads((scene.out_dir / "scene.json").read_text())["door_height_m"]

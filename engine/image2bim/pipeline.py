@@ -60,19 +60,32 @@ def choose_backend(requested: str) -> tuple[str, str]:
 
 
 def run_pipeline(images, out, masks=None, options: RunOptions | None = None,
-                 progress: Progress | None = None, cloud: str | None = None) -> RunResult:
+                 progress: Progress | None = None, cloud: str | None = None,
+                 dataparser_transforms: str | None = None) -> RunResult:
     """Run every stage for ``images`` (a folder or a video) into the workspace ``out``.
 
     ``masks``: a folder of label masks (one PNG per image, same stem); without it the segment stage
     makes them from the models in ``options.segment``. ``cloud``: an external labelled point cloud
-    (e.g. from ``ns-export pointcloud``) that replaces the reconstruction stages.
+    (e.g. from ``ns-export pointcloud``) that replaces the cloud stage; its labels come from a
+    ``label`` field or, through ``options.frames.label_format``, from its colours. Poses are still
+    needed (the normals point toward the cameras, and "lift" projects the masks); without masks the
+    openings fall back to the paper's DBSCAN on the cloud's labelled points.
+    ``dataparser_transforms``: nerfstudio's file, to map its re-oriented points back onto our poses.
     """
     from . import export, frames, openings, orient, poses, walls
 
     options = options or RunOptions()
     progress = progress or Progress()
     ws = Workspace(out).create()
-    backend, reason = choose_backend(options.backend)
+    if cloud is not None:
+        backend, reason = "external", f"--cloud {cloud}"
+        if masks is None and options.openings.method == "lift":
+            from dataclasses import replace
+
+            options = replace(options, openings=replace(options.openings, method="dbscan"))
+            reason += " (no masks: openings by dbscan on the cloud)"
+    else:
+        backend, reason = choose_backend(options.backend)
     result = RunResult(ws, backend=backend, backend_reason=reason)
 
     def stage(name, fn, *args):
@@ -86,12 +99,17 @@ def run_pipeline(images, out, masks=None, options: RunOptions | None = None,
         return res
 
     stage("frames", frames.prepare_frames, ws, images, masks, options.frames, progress)
-    if masks is None:
+    if masks is None and cloud is None:
         from .segment.stage import segment_frames
 
         stage("segment", segment_frames, ws, options.segment, progress)
     stage("poses", poses.estimate_poses, ws, options.poses, progress)
-    if backend == "nerf":
+    if backend == "external":
+        from .nerf.external import import_external_cloud
+
+        stage("cloud", import_external_cloud, ws, cloud, options.frames.label_format,
+              options.frames.palette_tolerance, dataparser_transforms)
+    elif backend == "nerf":
         from .nerf.stage import build_nerf_cloud
 
         stage("nerf", build_nerf_cloud, ws, options.nerf, progress)

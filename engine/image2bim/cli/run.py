@@ -34,6 +34,11 @@ def add_run_arguments(p) -> None:
                    help="how windows and doors are found (default: lift)")
     p.add_argument("--backend", choices=["sparse", "nerf", "auto"], help="labelled reconstruction")
     p.add_argument("--video-frames", type=int, help="frames taken from a video input")
+    p.add_argument("--cloud", metavar="PLY",
+                   help="a labelled point cloud (e.g. from ns-export pointcloud) used instead of the "
+                        "cloud stage; labels from its label field or, with --labels, its colours")
+    p.add_argument("--dataparser-transforms", metavar="JSON",
+                   help="with --cloud: nerfstudio's dataparser_transforms.json, to undo its re-orientation")
     p.add_argument("--json", action="store_true", help="print the run report as JSON")
     try:
         from ..segment.cli_args import add_segment_arguments
@@ -105,7 +110,8 @@ def main(args) -> int:
 
     opts = options_from_args(args)
     result = run_pipeline(args.images, args.out, masks=args.masks, options=opts,
-                          progress=TerminalProgress())
+                          progress=TerminalProgress(), cloud=args.cloud,
+                          dataparser_transforms=args.dataparser_transforms)
     if args.json:
         print(result.workspace.report_json.read_text(encoding="utf-8"))
     else:
