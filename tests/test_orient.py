@@ -150,3 +150,46 @@ def test_second_run_is_skipped_and_a_changed_option_reruns(box, tmp_path):
     assert not changed.skipped
     assert changed.alignment.scale_factor == pytest.approx(first.alignment.scale_factor * 2.0 / 2.1)
     assert read_record(ws, "orient")["counts"]["doors"] == 3
+
+
+def test_door_edges_read_off_the_masks_of_a_rendered_room(tmp_path):
+    """True-depth points and label masks of a rendered room: the masks place the door's top edge."""
+    import cv2
+
+    from image2bim.atomic import write_json
+    from image2bim.cloud_io import LabelledCloud, write_cloud
+    from image2bim.geometry.camera import Pose, View, views_to_json
+    from image2bim.synth.buildings import build_building
+    from image2bim.synth.render import Renderer, intrinsics_for
+
+    building = build_building("room", seed=4)
+    K = intrinsics_for((160, 120))
+    poses = building.camera_path(16)
+    renderer = Renderer(building)
+    rng = np.random.default_rng(1)
+    a, Q = 0.6, np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    Q *= np.linalg.det(Q)  # a rotation
+    pts, labels, views = [], [], []
+    ws = Workspace(tmp_path).create()
+    for k, pose in enumerate(poses):
+        frame = renderer.render(K, pose)
+        # Sparse and uneven, as SfM points are: 400 pixels a view.
+        idx = rng.choice(np.flatnonzero(np.isfinite(frame.depth.ravel())), 400, replace=False)
+        i, j = np.unravel_index(idx, frame.depth.shape)
+        z = frame.depth[i, j]
+        cam = np.stack([(j + 0.5 - K.cx) / K.fx * z, (i + 0.5 - K.cy) / K.fy * z, z], axis=1)
+        pts.append((cam - pose.t) @ pose.R)
+        labels.append(frame.labels[i, j])
+        views.append(View(f"f{k}", K, Pose(pose.R @ Q.T, a * pose.t)))
+        ws.masks.mkdir(exist_ok=True)
+        cv2.imwrite(str(ws.mask_path(f"f{k}")), frame.labels)
+    world = np.concatenate(pts) + rng.normal(0, 0.005, (16 * 400, 3))
+    write_cloud(ws.cloud, LabelledCloud(a * world @ Q.T, np.zeros((len(world), 3), np.uint8),
+                                        np.concatenate(labels), np.ones(len(world), np.float32)))
+    write_json(ws.poses_json, views_to_json(views))
+    h = building.door_height_m
+    with_masks = orient_and_scale(ws, OrientOptions(door_height_m=h)).alignment
+    assert with_masks.scale_factor * a == pytest.approx(1.0, abs=0.005)
+    points_only = orient_and_scale(ws, OrientOptions(door_height_m=h, door_from_masks=False)).alignment
+    assert points_only.scale_factor * a == pytest.approx(1.0, abs=0.03)
+    assert abs(with_masks.scale_factor * a - 1) < abs(points_only.scale_factor * a - 1)

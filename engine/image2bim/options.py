@@ -109,6 +109,12 @@ class OrientOptions:
     door_min_neighbours: int = 3
     """Fewer wall points over a door (floor points before it) than this: the door's own points
     give its top (bottom)."""
+    door_from_masks: bool = True
+    """Read each door's top edge off the label masks (lines on its wall face projected into every
+    view) where they show it; the bottom is the floor in front (the masks' lower edge only without
+    floor points); else both from the points alone."""
+    door_mask_min_edges: int = 5
+    """Fewer mask lines showing a door's edge than this: that edge comes from the points."""
     door_outlier_ratio: float = 0.2
     """Doors whose height differs from the median by more than this fraction are not used (a door
     seen only in part, or two stacked doors grouped together)."""

@@ -46,7 +46,7 @@ import numpy as np
 from .atomic import write_json
 from .cloud_io import LabelledCloud, read_cloud
 from .errors import InputError, StageError
-from .geometry.camera import Pose, View, views_from_json
+from .geometry.camera import Pose, View, project, views_from_json
 from .labels import CEILING, DOOR, FLOOR, WALL
 from .options import OrientOptions
 from .progress import Progress
@@ -118,7 +118,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
             raise InputError(f"orient: {name} must be a positive number, got {value}")
     if not ws.cloud.exists():
         raise StageError(STAGE, f"no labelled point cloud at {ws.cloud}; the cloud stage must run first")
-    inputs = [ws.cloud] + ([ws.poses_json] if ws.poses_json.exists() else [])
+    inputs = [p for p in (ws.cloud, ws.poses_json, ws.frames_json) if p.exists()]  # frames: the masks
     fingerprint = {"options": options_dict(options), "inputs": [file_signature(p) for p in inputs],
                    "versions": _versions()}
     if is_fresh(ws, STAGE, fingerprint, [ws.alignment_json]):
@@ -158,7 +158,8 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
         method, factor, rel = "given", float(options.scale), 0.0
     elif options.door_height_m is not None:
         floor_z = origin[2] if len(floor_pts) >= options.min_surface_points else None
-        door_heights, factor_sfm, rel = _door_scale(pts @ rot.T, cloud.labels, floor_z, options)
+        masks = _MaskViews(ws, views, rot) if options.door_from_masks else None
+        door_heights, factor_sfm, rel = _door_scale(pts @ rot.T, cloud.labels, floor_z, options, masks)
         if not door_heights:
             n_door = int(np.sum(cloud.labels == DOOR))
             raise StageError(STAGE, f"no door found in {ws.cloud} to measure the scale from "
@@ -348,7 +349,7 @@ def _origin(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -> np
 
 
 def _door_scale(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None,
-                options: OrientOptions) -> tuple[list[float], float, float]:
+                options: OrientOptions, masks: "_MaskViews | None" = None) -> tuple[list[float], float, float]:
     """Door heights (sfm units), their robust median and the median's relative uncertainty.
 
     ``pts_r``: (n, 3) points in the rotated sfm frame (z up, sfm units), ``labels`` their classes,
@@ -358,7 +359,8 @@ def _door_scale(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None,
     it (the floor level where few floor points are near); each falls back to the door points' own
     spread where that neighbour is missing.
     Sparse points never reach an edge, so a boundary between two labels is placed far better than
-    either side's extreme, and it is what the masks drew.
+    either side's extreme, and it is what the masks drew. Better still, where the label masks
+    show the door (``masks``), its top and bottom edges are read off them (``_MaskViews``).
     """
     import open3d as o3d
 
@@ -380,7 +382,8 @@ def _door_scale(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None,
         member = door_r[groups == g]
         if len(member) < options.door_min_points:
             continue
-        h, m = _one_door(member, walls, floor, floor_z, options)
+        edges = masks.door_edges(member, walls, options) if masks is not None else None
+        h, m = _one_door(member, walls, floor, floor_z, options, edges)
         if h > 0:
             heights.append(h)
             meas.append(m)
@@ -398,8 +401,14 @@ def _door_scale(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None,
 
 
 def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: float | None,
-              options: OrientOptions) -> tuple[float, float]:
-    """Height of one door (rotated sfm frame, sfm units) and its relative uncertainty."""
+              options: OrientOptions, edges=None) -> tuple[float, float]:
+    """Height of one door (rotated sfm frame, sfm units) and its relative uncertainty.
+
+    ``edges``: (top, its standard error, bottom, its standard error) read off the masks, or None.
+    The top comes from the masks when given; the bottom from the floor first, because the floor
+    inside the doorway is not door in the masks, so seen from above the mask's lower edge on the
+    wall face sits above the sill (by the leaf's set-back times the slope of the view).
+    """
     p = options.door_extent_percentile / 100.0
     z = door[:, 2]
     lo, hi = np.percentile(z, [100.0 * p, 100.0 * (1.0 - p)])
@@ -419,7 +428,10 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
     # Sparse clouds leave gaps, so look higher above the door than across it.
     above = walls[(wu >= u0) & (wu <= u1) & (np.abs(wn) <= reach) & (walls[:, 2] > hi)
                   & (walls[:, 2] < hi + 2.0 * reach)]
-    if len(above) >= options.door_min_neighbours:
+    if edges is not None:
+        top = edges[0]
+        var += edges[1] ** 2
+    elif len(above) >= options.door_min_neighbours:
         # Neither label's points reach the edge (features on the edge itself are split between
         # the labels), so the edge is the middle of the gap between them; the k-th most extreme
         # point on each side, so one stray label does not move it.
@@ -440,11 +452,95 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
         var += float(np.var(below[:, 2])) / len(below)
     elif floor_z is not None and -reach <= lo - floor_z <= 2.0 * reach:  # doors stand on the floor
         bottom = floor_z
+    elif edges is not None and edges[2] is not None:
+        bottom = edges[2]
+        var += edges[3] ** 2
     else:
         bottom = lo - p * rough
         var += p * (1.0 - p) * rough ** 2 / len(z)
     height = top - bottom
     return (float(height), math.sqrt(var) / height) if height > 0 else (0.0, 0.0)
+
+
+class _MaskViews:
+    """The label masks with the poses re-expressed in the rotated sfm frame (z up, sfm units)."""
+
+    def __init__(self, ws: Workspace, views: list[View], rot: np.ndarray):
+        self.ws = ws
+        self.views = [View(v.name, v.intrinsics, Pose(v.pose.R @ rot.T, v.pose.t)) for v in views]
+        self._cache: dict = {}
+
+    def mask(self, name: str) -> np.ndarray | None:
+        if name not in self._cache:
+            import cv2
+
+            path = self.ws.mask_path(name)
+            m = cv2.imread(str(path), cv2.IMREAD_UNCHANGED) if path.exists() else None
+            self._cache[name] = m if m is not None and m.ndim == 2 else None
+        return self._cache[name]
+
+    def door_edges(self, door: np.ndarray, walls: np.ndarray, options: OrientOptions):
+        """A door's (top, standard error, bottom, standard error) from the masks, sfm units, or None.
+
+        The bottom pair is None when too few lines show the bottom edge.
+
+        Vertical lines across the middle of the door on its wall face are projected into every
+        view; along each, the run of door pixels through the door's middle ends at the door's
+        top and bottom edges (the masks outline the opening on the wall face, so the edges lie
+        in that plane). A run that reaches the image border or the end of the line is not an
+        edge. None when fewer than ``door_mask_min_edges`` lines show the top edge.
+        """
+        from .labels import DOOR as door_label
+
+        z = door[:, 2]
+        lo, hi = np.percentile(z, [2.0, 98.0])
+        rough = hi - lo
+        if rough <= 0 or not self.views:
+            return None
+        centre = door[:, :2].mean(axis=0)
+        _, _, vt = np.linalg.svd(door[:, :2] - centre, full_matrices=False)
+        along, across = vt[0], vt[1]
+        u = (door[:, :2] - centre) @ along
+        u0, u1 = np.percentile(u, [10.0, 90.0])
+        wu, wn = (walls[:, :2] - centre) @ along, (walls[:, :2] - centre) @ across
+        beside = (np.abs(wu) <= 0.5 * (u1 - u0) + 0.5 * rough) & (np.abs(wn) <= 0.3 * rough)
+        face = float(np.median(wn[beside])) if beside.sum() >= 10 else float(np.median((door[:, :2] - centre) @ across))
+        step = rough / 400.0
+        zs = np.arange(lo - 0.5 * rough, hi + 0.5 * rough, step)
+        mid = int(np.argmin(np.abs(zs - 0.5 * (lo + hi))))
+        tops, bottoms = [], []
+        for uc in np.linspace(u0 + 0.2 * (u1 - u0), u1 - 0.2 * (u1 - u0), 5):
+            xy = centre + along * uc + across * face
+            line = np.column_stack([np.full(len(zs), xy[0]), np.full(len(zs), xy[1]), zs])
+            for v in self.views:
+                uv, depth = project(line, v.intrinsics, v.pose)
+                k = v.intrinsics
+                inside = (depth > 0) & (uv[:, 0] >= 1) & (uv[:, 1] >= 1) & (uv[:, 0] < k.width - 1) & \
+                    (uv[:, 1] < k.height - 1)
+                if not inside[mid]:
+                    continue
+                mask = self.mask(v.name)
+                if mask is None or mask.shape != (k.height, k.width):
+                    continue
+                label = np.zeros(len(zs), np.int16) - 1  # -1: outside the image
+                label[inside] = mask[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
+                if label[mid] != door_label:
+                    continue
+                # The run of door labels through the middle; its end is an edge only where the
+                # line goes on in the image with another label.
+                up = np.nonzero(label[mid:] != door_label)[0]
+                if len(up) and label[mid + up[0]] >= 0:
+                    tops.append(zs[mid + up[0]] - 0.5 * step)
+                down = np.nonzero(label[:mid][::-1] != door_label)[0]
+                if len(down) and label[mid - 1 - down[0]] >= 0:
+                    bottoms.append(zs[mid - 1 - down[0]] + 0.5 * step)
+        if len(tops) < options.door_mask_min_edges:
+            return None
+        se = 1.2533 / math.sqrt(len(tops))  # of a median
+        if len(bottoms) < options.door_mask_min_edges:
+            return float(np.median(tops)), se * float(np.std(tops)), None, None
+        return (float(np.median(tops)), se * float(np.std(tops)), float(np.median(bottoms)),
+                1.2533 / math.sqrt(len(bottoms)) * float(np.std(bottoms)))
 
 
 __all__ = ["Alignment", "OrientResult", "orient_and_scale", "load_alignment", "world_cloud", "world_views"]
