@@ -24,9 +24,11 @@ How the frame is found:
 * **Origin:** z = 0 at the floor (median floor height; without floor points the lowest wall
   points), x = y = 0 at the middle of the walls' plan extent.
 * **Scale:** ``options.scale`` ("given", exact); else ``options.door_height_m`` ("door_height":
-  the door points are grouped in plan; each door reaches from the floor in front of it to the
-  lower edge of the wall points above it (falling back to the spread of its own points where
-  either is missing), and the factor is the known height over the median door height; the uncertainty comes from the
+  the door points are grouped in plan; each door reaches from the floor in front of it to its
+  top edge, read off the label masks (vertical lines on the door's wall face projected into
+  every view: where the run of door pixels ends), else midway between its highest points and the
+  lowest wall points above it (falling back to the spread of its own points where neighbours
+  are missing); the factor is the known height over the median door height; the uncertainty comes from the
   spread between doors and the number of points); else "unscaled" (factor 1, uncertainty 1.0, and
   every metre threshold of later stages is applied to reconstruction units).
 
