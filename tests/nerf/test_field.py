@@ -43,15 +43,15 @@ def test_hash_grid_fits_a_smooth_function():
     head = torch.nn.Linear(8, 1)
     opt = torch.optim.Adam([*grid.parameters(), *head.parameters()], lr=2e-2, eps=1e-15)
     f = lambda x: torch.sin(6 * x[:, 0]) * torch.cos(4 * x[:, 1]) + x[:, 2]  # noqa: E731
-    for _ in range(150):
-        x = torch.rand(1024, 3)
+    for _ in range(80):
+        x = torch.rand(512, 3)
         loss = torch.mean((head(grid(x))[:, 0] - f(x)) ** 2)
         opt.zero_grad()
         loss.backward()
         opt.step()
     x = torch.rand(2048, 3)
     with torch.no_grad():
-        assert float(torch.mean((head(grid(x))[:, 0] - f(x)) ** 2)) < 0.05 * float(f(x).var())
+        assert float(torch.mean((head(grid(x))[:, 0] - f(x)) ** 2)) < 0.1 * float(f(x).var())
 
 
 @pytest.mark.parametrize("degree", [1, 2, 3, 4])

@@ -89,13 +89,13 @@ class _CancelAt(Progress):
 
 def test_a_killed_run_resumes_from_its_checkpoint(tiny_room, tmp_path):
     ws, _ = truth_workspace(tiny_room, tmp_path / "ws")
-    options = replace(NerfOptions.preset("cpu-test"), steps=40, checkpoint_every=20, holdout_every=0,
-                      export_points=2000)
+    options = replace(NerfOptions.preset("cpu-test"), steps=12, checkpoint_every=4, holdout_every=0,
+                      export_points=1000)
     with pytest.raises(Cancelled):
-        build_nerf_cloud(ws, options, _CancelAt(30))
+        build_nerf_cloud(ws, options, _CancelAt(10))  # progress reports every 10 steps
     assert not ws.cloud.exists() and (ws.nerf / "checkpoint.pt").exists()
     result = build_nerf_cloud(ws, options)
-    assert result.counts["resumed_from"] == 20 and result.steps == 40 and ws.cloud.exists()
+    assert result.counts["resumed_from"] == 8 and result.steps == 12 and ws.cloud.exists()
     assert result.psnr_db is None  # nothing held out
 
 
