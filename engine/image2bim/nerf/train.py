@@ -229,10 +229,15 @@ def train(model: NerfModel, checkpoint: Path, fingerprint: dict, progress=None) 
         except (OSError, RuntimeError, ValueError, EOFError):
             state = None  # unreadable (a different torch, a foreign file): start again
         if state is not None and state.get("fingerprint") == fingerprint:
-            model.load_state_dict(state["model"])
-            optim.load_state_dict(state["optim"])
-            sched.load_state_dict(state["sched"])
-            start = int(state["step"])
+            try:
+                model.load_state_dict(state["model"])
+                optim.load_state_dict(state["optim"])
+                sched.load_state_dict(state["sched"])
+                start = int(state["step"])
+            except (RuntimeError, KeyError, ValueError):
+                # Saved by a differently built field (tinycudann on one machine, not on the other).
+                raise StageError(STAGE, f"{checkpoint}: does not fit this model (saved with or without "
+                                        "tinycudann?); delete it to train from scratch")
     ignore = 0 if o.ignore_background else -100
     losses: list[float] = []
     occupied = float(model.grid.mask.float().mean())
