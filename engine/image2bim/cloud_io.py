@@ -109,7 +109,8 @@ def read_cloud(path: str | os.PathLike) -> LabelledCloud:
                     break
             if fmt == "ascii":
                 arr = np.loadtxt(f, max_rows=count, ndmin=2)
-                data = {name: arr[:, i] for i, (name, _) in enumerate(props)}
+                # loadtxt reads floats: give each column its declared type, so uchar colours stay 0..255.
+                data = {name: arr[:, i].astype(t) for i, (name, t) in enumerate(props)}
             elif fmt in ("binary_little_endian", "binary_big_endian"):
                 order = "<" if fmt == "binary_little_endian" else ">"
                 dt = np.dtype([(name, order + t) for name, t in props])
