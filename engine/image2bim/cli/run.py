@@ -47,20 +47,9 @@ def add_run_arguments(p) -> None:
     add_segment_arguments(p)
 
 
-def parse_camera(text: str | None):
-    if text is None:
-        return None
-    try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        values = ()
-    if len(values) != 4 or min(values) <= 0:
-        raise InputError(f"--camera: expected four positive numbers fx,fy,cx,cy, got {text!r}")
-    return values
-
-
 def options_from_args(args):
     from ..options import PRESETS
+    from ..poses import parse_camera
 
     if args.preset not in PRESETS:
         raise InputError(f"--preset: unknown preset {args.preset!r} (one of {', '.join(PRESETS)})")
