@@ -110,7 +110,8 @@ def import_external_cloud(ws: Workspace, cloud_path, label_format: str = "ids", 
     props = _vertex_properties(path)
     if "label" in props:
         if int(cloud.labels.max()) > MAX_CLASS_ID:
-            raise InputError(f"{path}: label values up to {int(cloud.labels.max())}, but class ids are 0..{MAX_CLASS_ID}")
+            raise InputError(f"{path}: label values up to {int(cloud.labels.max())}, "
+                             f"but class ids are 0..{MAX_CLASS_ID}")
         labels, conf, source = cloud.labels, cloud.confidence, "property"
     else:
         palette = _palette(label_format)

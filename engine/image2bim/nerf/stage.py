@@ -2,7 +2,8 @@
 
 ``build_nerf_cloud(ws, options, progress)`` reads ``ws.frames_json`` (images), ``ws.mask_path(name)``
 (label-id masks), ``ws.poses_json`` (registered views, sfm frame) and the SfM points of
-``ws.sfm/0`` (``points3D.bin`` for the scene box, ``images.bin`` keypoints for the depth prior), trains (``train.py``; checkpoints in ``ws.nerf``),
+``ws.sfm/0`` (``points3D.bin`` for the scene box, ``images.bin`` keypoints for the depth prior),
+trains (``train.py``; checkpoints in ``ws.nerf``),
 scores the held-out views, exports (``export.py``) and writes ``ws.cloud`` in the same labelled PLY
 and frame as the sparse stage, so the stages after it do not change. It also writes the held-out
 renders to ``ws.nerf/heldout/NAME.png``.
