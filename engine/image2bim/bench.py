@@ -29,6 +29,7 @@ class SceneRun:
     colmap_seconds: float = 0.0
     peak_rss_mb: float | None = None
     render_seconds: float = 0.0
+    stage_counts: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"kind": self.kind, "scene": str(self.scene_dir), "run": str(self.run_dir),
@@ -58,18 +59,24 @@ def run_args(scene: dict, scene_dir: Path, run_dir: Path, extra=()) -> list[str]
             "--camera", scene["camera_arg"], "--door-height", str(scene["door_height_m"]), *extra]
 
 
-def stage_records(run_dir: Path) -> tuple[dict, float]:
-    """Per-stage seconds from the workspace's stage records, and the pycolmap seconds."""
+STAGE_ORDER = ["frames", "segment", "poses", "cloud", "nerf", "orient", "walls", "openings", "export"]
+
+
+def stage_records(run_dir: Path) -> tuple[dict, float, dict]:
+    """Per-stage seconds from the workspace's stage records, the pycolmap seconds, and the counts."""
     from .stages import read_record
     from .workspace import Workspace
 
     ws = Workspace(run_dir)
-    seconds, colmap = {}, 0.0
-    for path in sorted(ws.stages_dir.glob("*.json")):
-        rec = read_record(ws, path.stem) or {}
-        seconds[path.stem] = rec.get("seconds", 0.0)
-        colmap += float(rec.get("counts", {}).get("colmap_seconds", 0.0))
-    return seconds, colmap
+    seconds, colmap, counts = {}, 0.0, {}
+    names = sorted((p.stem for p in ws.stages_dir.glob("*.json")),
+                   key=lambda n: STAGE_ORDER.index(n) if n in STAGE_ORDER else len(STAGE_ORDER))
+    for name in names:
+        rec = read_record(ws, name) or {}
+        seconds[name] = rec.get("seconds", 0.0)
+        counts[name] = rec.get("counts", {})
+        colmap += float(counts[name].get("colmap_seconds", 0.0))
+    return seconds, colmap, counts
 
 
 def run_scene(kind: str, scene_dir, run_dir, seed: int = 0, images: int | None = None,
@@ -111,8 +118,8 @@ def run_scene(kind: str, scene_dir, run_dir, seed: int = 0, images: int | None =
         run = run_pipeline(ns.images, ns.out, masks=ns.masks, options=options_from_args(ns),
                            progress=TerminalProgress() if progress_bars else None)
     metrics = evaluate(load_bim(run_dir / "bim.json"), load_bim(scene_dir / "gt_bim.json"))
-    seconds, colmap = stage_records(run_dir)
-    return SceneRun(kind, scene_dir, run_dir, run, metrics, seconds, colmap, peak, render_seconds)
+    seconds, colmap, counts = stage_records(run_dir)
+    return SceneRun(kind, scene_dir, run_dir, run, metrics, seconds, colmap, peak, render_seconds, counts)
 
 
 def _targets_for(kind: str) -> str:
@@ -158,8 +165,15 @@ def _machine() -> dict:
     return info
 
 
+def _backend_figures(sr: SceneRun) -> dict:
+    """What the reconstruction produced: points in the cloud and, for the NeRF, its quality and memory."""
+    cloud = sr.stage_counts.get("nerf") or sr.stage_counts.get("cloud") or {}
+    keys = ("points", "psnr_db", "ssim", "train_seconds", "device", "peak_gpu_bytes", "steps")
+    return {k: cloud[k] for k in keys if k in cloud}
+
+
 def bench(out, scenes, seed=0, images=None, openings=("lift", "dbscan"), mask_noise=(),
-          backends=("sparse",)) -> dict:
+          backends=("sparse",), nerf_preset=None) -> dict:
     """Run every scene and variant; returns the JSON-ready report that ``format_bench`` prints."""
     from .evaluate import check_targets
 
@@ -170,8 +184,11 @@ def bench(out, scenes, seed=0, images=None, openings=("lift", "dbscan"), mask_no
         for backend in backends:
             main_method = openings[0]
             run_dir = out / kind / f"run-{backend}-{main_method}"
+            backend_args = ["--backend", backend]
+            if backend == "nerf" and nerf_preset:
+                backend_args += ["--nerf-preset", nerf_preset]
             sr = run_scene(kind, scene_dir, run_dir, seed=seed, images=images, child_process=True,
-                           extra_args=["--openings", main_method, "--backend", backend])
+                           extra_args=["--openings", main_method, *backend_args])
             total = sum(sr.stage_seconds.values())
             entry = {
                 "kind": kind, "backend": backend, "openings": main_method,
@@ -179,23 +196,23 @@ def bench(out, scenes, seed=0, images=None, openings=("lift", "dbscan"), mask_no
                 "stage_seconds": sr.stage_seconds, "total_seconds": total,
                 "colmap_seconds": sr.colmap_seconds, "own_seconds": total - sr.colmap_seconds,
                 "peak_rss_mb": sr.peak_rss_mb, "render_seconds": sr.render_seconds,
-                "variants": [],
+                "reconstruction": _backend_figures(sr), "variants": [],
             }
             for method in openings[1:]:
                 alt_dir = out / kind / f"run-{backend}-{method}"
                 _copy_upstream(run_dir, alt_dir)
                 alt = run_scene(kind, scene_dir, alt_dir, seed=seed, images=images, child_process=True,
-                                extra_args=["--openings", method, "--backend", backend])
+                                extra_args=["--openings", method, *backend_args])
                 entry["variants"].append({"variant": f"openings={method}", "metrics": metrics_row(alt.metrics),
                                           "targets_missed": check_targets(alt.metrics, _targets_for(kind))})
             for level in mask_noise:
                 entry["variants"].append(_noise_variant(kind, scene_dir, run_dir, out, level, seed, images,
-                                                        main_method, backend))
+                                                        main_method, backend_args))
             report["scenes"].append(entry)
     return report
 
 
-def _noise_variant(kind, scene_dir, run_dir, out, level, seed, images, method, backend) -> dict:
+def _noise_variant(kind, scene_dir, run_dir, out, level, seed, images, method, backend_args) -> dict:
     """Rerun from the cloud stage on with the true masks degraded at ``level`` (poses are reused)."""
     import cv2
     import numpy as np
@@ -214,10 +231,10 @@ def _noise_variant(kind, scene_dir, run_dir, out, level, seed, images, method, b
             with atomic_path(tmp_dir / path.name) as tmp:
                 cv2.imwrite(str(tmp), degrade_masks(mask, level, rng))
         os.replace(tmp_dir, noisy)
-    alt_dir = out / kind / f"run-{backend}-{method}-noise-{level:g}"
+    alt_dir = run_dir.with_name(f"{run_dir.name}-noise-{level:g}")
     _copy_upstream(run_dir, alt_dir)
     scene = json.loads((scene_dir / "scene.json").read_text(encoding="utf-8"))
-    args = run_args(scene, scene_dir, alt_dir, ["--openings", method, "--backend", backend])
+    args = run_args(scene, scene_dir, alt_dir, ["--openings", method, *backend_args])
     args[args.index("--masks") + 1] = str(noisy)
     proc = subprocess.run([sys.executable, "-m", "image2bim", "run", *args, "--json"],
                           capture_output=True, text=True)
@@ -271,4 +288,14 @@ def format_bench(report: dict) -> str:
                      f"{_fmt(e['peak_rss_mb'], '.0f'):>9}")
     lines.append("own/col: everything but pycolmap over pycolmap's time (target < 0.5); "
                  "peak MB: the run's peak resident memory (target < 2048 on the interior scene)")
+    if any(e["backend"] != "sparse" for e in report["scenes"]) or len({e["backend"] for e in report["scenes"]}) > 1:
+        head = f"{'scene':<12}{'backend':<9}{'points':>9}{'PSNR dB':>9}{'SSIM':>7}{'train s':>9}{'GPU MB':>8}  device"
+        lines += ["", "reconstruction backends", head, "-" * len(head)]
+        for e in report["scenes"]:
+            r = e.get("reconstruction", {})
+            gpu = r.get("peak_gpu_bytes")
+            lines.append(f"{e['kind']:<12}{e['backend']:<9}{_fmt(r.get('points'), 'd'):>9}"
+                         f"{_fmt(r.get('psnr_db'), '.2f'):>9}{_fmt(r.get('ssim'), '.3f'):>7}"
+                         f"{_fmt(r.get('train_seconds'), '.1f'):>9}{_fmt(gpu / 2**20 if gpu else None, '.0f'):>8}"
+                         f"  {r.get('device', '-')}")
     return "\n".join(lines)

@@ -22,6 +22,7 @@ def register(sub) -> None:
     p.add_argument("--mask-noise", default=None, metavar="LEVELS",
                    help="also rerun with degraded true masks at these noise levels, e.g. 0.1,0.2,0.3")
     p.add_argument("--backends", default="sparse", help="reconstruction backends to compare: sparse,nerf")
+    p.add_argument("--nerf-preset", choices=["gpu", "cpu-test"], help="NeRF option set for --backends nerf")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=main)
 
@@ -32,6 +33,6 @@ def main(args) -> int:
     report = bench(out=args.out, scenes=[s for s in args.scenes.split(",") if s], seed=args.seed,
                    images=args.images, openings=[m for m in args.openings.split(",") if m],
                    mask_noise=[float(v) for v in args.mask_noise.split(",")] if args.mask_noise else [],
-                   backends=[b for b in args.backends.split(",") if b])
+                   backends=[b for b in args.backends.split(",") if b], nerf_preset=args.nerf_preset)
     print(json.dumps(report, indent=2) if args.json else format_bench(report))
     return 0

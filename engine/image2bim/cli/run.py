@@ -32,7 +32,12 @@ def add_run_arguments(p) -> None:
     p.add_argument("--preset", default="default", help="named option set: default, indoor-walk, drone-survey")
     p.add_argument("--openings", dest="opening_method", choices=["lift", "dbscan"],
                    help="how windows and doors are found (default: lift)")
-    p.add_argument("--backend", choices=["sparse", "nerf", "auto"], help="labelled reconstruction")
+    p.add_argument("--backend", choices=["sparse", "nerf", "auto"],
+                   help="labelled reconstruction: sparse SfM points (default), a semantic NeRF, or auto "
+                        "(nerf when a CUDA GPU is present)")
+    p.add_argument("--nerf-preset", choices=["gpu", "cpu-test"],
+                   help="NeRF option set: gpu (the defaults) or cpu-test (a tiny model, seconds on a CPU)")
+    p.add_argument("--nerf-steps", type=int, metavar="N", help="NeRF training iterations")
     p.add_argument("--video-frames", type=int, help="frames taken from a video input")
     p.add_argument("--cloud", metavar="PLY",
                    help="a labelled point cloud (e.g. from ns-export pointcloud) used instead of the "
@@ -48,7 +53,7 @@ def add_run_arguments(p) -> None:
 
 
 def options_from_args(args):
-    from ..options import PRESETS
+    from ..options import PRESETS, NerfOptions
     from ..poses import parse_camera
 
     if args.preset not in PRESETS:
@@ -67,6 +72,12 @@ def options_from_args(args):
     opts = replace(opts, frames=frames, poses=poses, orient=orient, openings=openings)
     if args.backend:
         opts = replace(opts, backend=args.backend)
+    nerf = NerfOptions.preset(args.nerf_preset) if getattr(args, "nerf_preset", None) else opts.nerf
+    if getattr(args, "nerf_steps", None):
+        if args.nerf_steps <= 0:
+            raise InputError(f"--nerf-steps must be positive, got {args.nerf_steps}")
+        nerf = replace(nerf, steps=args.nerf_steps)
+    opts = replace(opts, nerf=nerf)
     if hasattr(args, "detector"):
         from ..segment.cli_args import segment_options_from_args
 
