@@ -132,3 +132,15 @@ def test_without_masks_the_stage_says_so(ws_copy):
     with pytest.raises(StageError, match=r"^cloud: .*masks has no label masks"):
         build_labelled_cloud(ws_copy)
     assert not ws_copy.cloud.exists()
+
+
+def test_a_cloud_written_by_another_backend_makes_the_stage_run_again(ws_copy):
+    """cloud.ply is shared with the nerf and external-cloud stages: a sparse rerun must not keep theirs."""
+    from image2bim.cloud_io import LabelledCloud, write_cloud
+
+    first = build_labelled_cloud(ws_copy)
+    write_cloud(ws_copy.cloud, LabelledCloud(np.zeros((3, 3)), np.zeros((3, 3), np.uint8),
+                                             np.ones(3, np.uint8), np.ones(3, np.float32)))
+    again = build_labelled_cloud(ws_copy)
+    assert not again.skipped and again.points == first.points
+    assert len(read_cloud(ws_copy.cloud)) == first.points

@@ -69,8 +69,11 @@ def build_labelled_cloud(ws: Workspace, options: CloudOptions = CloudOptions(),
     fingerprint = {"options": options_dict(options),
                    "model": [file_signature(p) for p in model_files],
                    "masks": [file_signature(p) for p in masks]}
-    if is_fresh(ws, STAGE, fingerprint, [ws.cloud]):
-        counts = (read_record(ws, STAGE) or {}).get("counts", {})
+    rec = read_record(ws, STAGE) or {}
+    # ws.cloud is shared with the nerf and external-cloud stages: fresh only if it is still ours.
+    ours = ws.cloud.exists() and rec.get("counts", {}).get("cloud") == file_signature(ws.cloud)
+    if ours and is_fresh(ws, STAGE, fingerprint, [ws.cloud]):
+        counts = rec.get("counts", {})
         return CloudResult(int(counts.get("points", 0)), int(counts.get("dropped_track", 0)),
                            int(counts.get("dropped_error", 0)), dict(counts.get("labels", {})),
                            float(counts.get("mean_confidence", 0.0)), True, time.perf_counter() - t0)
@@ -96,7 +99,7 @@ def build_labelled_cloud(ws: Workspace, options: CloudOptions = CloudOptions(),
     seconds = time.perf_counter() - t0
     record_stage(ws, STAGE, fingerprint, [ws.cloud], seconds, {
         "points": len(cloud), "dropped_track": dropped_track, "dropped_error": dropped_error,
-        "labels": label_counts, "mean_confidence": round(mean_conf, 4)})
+        "labels": label_counts, "mean_confidence": round(mean_conf, 4), "cloud": file_signature(ws.cloud)})
     return CloudResult(len(cloud), dropped_track, dropped_error, label_counts, mean_conf, False, seconds)
 
 
