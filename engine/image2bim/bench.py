@@ -286,8 +286,8 @@ def format_bench(report: dict) -> str:
         lines.append(f"{e['kind']:<12}" + "".join(f"{_fmt(e['stage_seconds'].get(s), '.2f'):>9}" for s in stages)
                      + f"{e['total_seconds']:>8.1f}{e['colmap_seconds']:>8.1f}{_fmt(ratio, '.2f'):>8}"
                      f"{_fmt(e['peak_rss_mb'], '.0f'):>9}")
-    lines.append("own/col: everything but pycolmap over pycolmap's time (target < 0.5); "
-                 "peak MB: the run's peak resident memory (target < 2048 on the interior scene)")
+    lines.append("own/col: everything but pycolmap over pycolmap's time (target < 0.5)")
+    lines.append("peak MB: the run's peak resident memory (target < 2048 on the interior scene)")
     if any(e["backend"] != "sparse" for e in report["scenes"]) or len({e["backend"] for e in report["scenes"]}) > 1:
         head = f"{'scene':<12}{'backend':<9}{'points':>9}{'PSNR dB':>9}{'SSIM':>7}{'train s':>9}{'GPU MB':>8}  device"
         lines += ["", "reconstruction backends", head, "-" * len(head)]
