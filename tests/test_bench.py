@@ -35,3 +35,12 @@ def test_a_perfect_run_gives_a_clean_row_and_no_target_marks():
     assert "room" in text and "1.0000" in text and "0.12" in text  # own/colmap = 1.1 / 9.0
     assert max(len(line) for line in text.splitlines()) <= 100
     assert text.count("  *") == 1  # only the noisy variant misses a target
+
+
+def test_a_failed_run_is_a_row_that_says_why():
+    report = {"machine": {"python": "3.11", "cpus": 2}, "scenes": [{
+        "kind": "plain-room", "backend": "sparse", "openings": "lift", "metrics": None,
+        "targets_missed": ["walls: no wall found"], "stage_seconds": {"poses": 3.0}, "total_seconds": 3.0,
+        "colmap_seconds": 2.5, "own_seconds": 0.5, "peak_rss_mb": None, "variants": []}]}
+    text = format_bench(report)
+    assert "failed: walls: no wall found" in text

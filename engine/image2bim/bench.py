@@ -187,8 +187,19 @@ def bench(out, scenes, seed=0, images=None, openings=("lift", "dbscan"), mask_no
             backend_args = ["--backend", backend]
             if backend == "nerf" and nerf_preset:
                 backend_args += ["--nerf-preset", nerf_preset]
-            sr = run_scene(kind, scene_dir, run_dir, seed=seed, images=images, child_process=True,
-                           extra_args=["--openings", main_method, *backend_args])
+            try:
+                sr = run_scene(kind, scene_dir, run_dir, seed=seed, images=images, child_process=True,
+                               extra_args=["--openings", main_method, *backend_args])
+            except StageError as exc:
+                # A backend that fails on a scene is a result too (the sparse path on blank walls).
+                seconds, colmap, _ = stage_records(run_dir)
+                report["scenes"].append({
+                    "kind": kind, "backend": backend, "openings": main_method, "metrics": None,
+                    "targets_missed": [str(exc).split(": ", 2)[-1][-300:]], "stage_seconds": seconds,
+                    "total_seconds": sum(seconds.values()), "colmap_seconds": colmap,
+                    "own_seconds": sum(seconds.values()) - colmap, "peak_rss_mb": None,
+                    "reconstruction": {}, "variants": []})
+                continue
             total = sum(sr.stage_seconds.values())
             entry = {
                 "kind": kind, "backend": backend, "openings": main_method,
