@@ -280,10 +280,17 @@ def format_bench(report: dict) -> str:
             lines.append(f"{e['kind']:<12}{name:<18}{m['windows']:>12}{m['doors']:>9}{_fmt(m['iou'], '.4f'):>7}"
                          f"{_fmt(m['perimeter_error_pct'], '.2f'):>8}{_fmt(m['center_error_max_cm'], '.1f'):>8}"
                          f"{_fmt(m['height_error_max_cm'], '.1f'):>6}" + ("" if not missed else "  *"))
-    lines += ["", "* misses a target of issue 3:"]
+    missed = []
     for e in report["scenes"]:
-        for t in e["targets_missed"]:
-            lines.append(f"  {e['kind']} {e['backend']} {e['openings']}: {t}")
+        runs = [(f"{e['backend']} {e['openings']}", e["targets_missed"])]
+        runs += [(v["variant"], v.get("targets_missed") or ([v["error"]] if v.get("error") else []))
+                 for v in e["variants"]]
+        for name, misses in runs:
+            if misses:
+                more = f" (+{len(misses) - 1} more)" if len(misses) > 1 else ""
+                missed.append(f"  {e['kind']} {name}: {misses[0][:70]}{more}")
+    lines += ["", "* misses a target of issue 3:" if missed else "every run meets the targets of issue 3"]
+    lines += missed
     lines.append("")
     stages = []
     for e in report["scenes"]:
