@@ -28,7 +28,8 @@ Then every ``dbscan`` cluster gets a host wall by perpendicular distance to the 
 the walls whose extent (plus ``wall_extent_margin_m``) holds its centroid; one farther than
 ``max_host_distance_m`` from every wall is dropped and listed with the reason (a ``lift`` opening
 lies on its wall's face by construction; mask components whose ray meets no wall are counted in
-``dropped``, and so are openings seen in fewer than ``min_views`` views). ``center`` is the centre of the opening's box,
+``dropped``, and so are openings seen in fewer than ``min_views`` views or in less than
+``min_view_fraction`` of the views that show their place: false blobs of imperfect masks). ``center`` is the centre of the opening's box,
 which spans from the wall face back by ``depth`` (``center = face point - normal * depth / 2``);
 without a measured depth (flush, or too few points) ``depth`` is left out and ``center`` lies on
 the face. Writes ``ws.openings_json``::
@@ -381,6 +382,11 @@ def _lift_openings(ws, walls, options, progress):
             expected = _views_expecting(walls, wi, centre, [views[i] for i in seen_views],
                                         options.wall_extent_margin_m)
             confidence = len(support) / max(expected, len(support))
+            if confidence < options.min_view_fraction:
+                dropped.append({"kind": kind, "reason": f"seen in {len(support)} of the {expected} views that "
+                                f"show its place, min_view_fraction is {options.min_view_fraction}",
+                                "center": _r(centre), "views": len(support)})
+                continue
             depth = None
             if cloud is not None:
                 uzn = wall.to_wall(cloud.points[cloud.labels == cls_of[kind]])

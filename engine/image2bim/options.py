@@ -224,6 +224,12 @@ class OpeningOptions:
     from a sparse cloud end short of the corners)."""
     min_views: int = 2
     """``lift``: an opening must be seen in at least this many views (a one-view blob is noise)."""
+    min_view_fraction: float = 0.25
+    """``lift``: an opening must also be seen in at least this share (0..1) of the views that should
+    have seen it (its centre in the image, unoccluded; the confidence). A false blob in an imperfect
+    mask sits at a random place in each view, so the few that line up on a wall are seen by a
+    handful of the dozens of views that look there; a real opening is missed only now and then
+    (not in the paper, which keeps every cluster; 0 turns the rule off)."""
     min_component_px: int = 30
     """``lift``: mask components smaller than this, pixels, are ignored as noise."""
     group_overlap: float = 0.5
