@@ -497,8 +497,17 @@ def _overlap(a: np.ndarray, b: np.ndarray, margin: float) -> float:
 
 
 def _group(rects: list[_Rect], min_overlap: float, margin: float) -> list[list[_Rect]]:
-    """Greedy grouping: the most complete view of an opening founds its group; others join by overlap."""
-    order = sorted(rects, key=lambda r: (-int(r.valid.sum()), -r.area_px))
+    """Greedy grouping: the most complete, most agreed-on view of an opening founds its group; others
+    join by overlap.
+
+    Agreement is the number of other rectangles that match this one (intersection over union at
+    least ``min_overlap``): a component where an imperfect mask joined two openings, or a false
+    blob grew one, is the largest but matches few, so it must not found a group and swallow both.
+    """
+    boxes = np.array([r.box for r in rects]) if rects else np.zeros((0, 4))
+    agree = _agreement(boxes, min_overlap)
+    rank = {id(r): a for r, a in zip(rects, agree)}
+    order = sorted(rects, key=lambda r: (-int(r.valid.sum()), -rank[id(r)], -r.area_px))
     groups: list[list[_Rect]] = []
     for r in order:
         scores = [_overlap(r.box, g[0].box, margin) for g in groups]
@@ -507,6 +516,23 @@ def _group(rects: list[_Rect], min_overlap: float, margin: float) -> list[list[_
         else:
             groups.append([r])
     return groups
+
+
+def _agreement(boxes: np.ndarray, min_iou: float, chunk: int = 1024) -> np.ndarray:
+    """Per box (u0, u1, z0, z1): how many other boxes overlap it with IoU >= ``min_iou``."""
+    n = len(boxes)
+    out = np.zeros(n, int)
+    area = np.clip(boxes[:, 1] - boxes[:, 0], 0, None) * np.clip(boxes[:, 3] - boxes[:, 2], 0, None)
+    for a in range(0, n, chunk):
+        b = boxes[a:a + chunk]
+        iu = np.clip(np.minimum(b[:, None, 1], boxes[None, :, 1]) - np.maximum(b[:, None, 0], boxes[None, :, 0]), 0, None)
+        iz = np.clip(np.minimum(b[:, None, 3], boxes[None, :, 3]) - np.maximum(b[:, None, 2], boxes[None, :, 2]), 0, None)
+        inter = iu * iz
+        union = area[a:a + chunk, None] + area[None, :] - inter
+        with np.errstate(invalid="ignore", divide="ignore"):
+            iou = np.where(union > 0, inter / union, 0.0)
+        out[a:a + chunk] = np.sum(iou >= min_iou, axis=1) - 1
+    return out
 
 
 def _views_expecting(walls, wall_index, centre, views: list[View], margin: float) -> int:

@@ -115,6 +115,13 @@ class OrientOptions:
     floor points); else both from the points alone."""
     door_mask_min_edges: int = 5
     """Fewer mask lines showing a door's edge than this: that edge comes from the points."""
+    door_mask_outlier_mads: float = 3.0
+    """A view whose door edge (read off its mask) lies farther than this many scaled median absolute
+    deviations from the median of the views is not used: a false blob joined to the door, or a
+    door mask cut short (not in the paper, which reads no mask edges)."""
+    door_mask_min_spread_px: float = 0.5
+    """The views' spread of a door edge is taken as at least this, pixels, before outliers are set
+    aside: a mask edge is only known to the pixel (not in the paper)."""
     door_outlier_ratio: float = 0.2
     """Doors whose height differs from the median by more than this fraction are not used (a door
     seen only in part, or two stacked doors grouped together)."""

@@ -510,7 +510,7 @@ class _MaskViews:
         step = rough / 400.0
         zs = np.arange(lo - 0.5 * rough, hi + 0.5 * rough, step)
         mid = int(np.argmin(np.abs(zs - 0.5 * (lo + hi))))
-        tops, bottoms = [], []
+        tops, bottoms = {}, {}  # view name -> that view's edge heights along the lines
         for uc in np.linspace(u0 + 0.2 * (u1 - u0), u1 - 0.2 * (u1 - u0), 5):
             xy = centre + along * uc + across * face
             line = np.column_stack([np.full(len(zs), xy[0]), np.full(len(zs), xy[1]), zs])
@@ -531,18 +531,52 @@ class _MaskViews:
                 # The run of door labels through the middle; its end is an edge only where the
                 # line goes on in the image with another label.
                 up = np.nonzero(label[mid:] != door_label)[0]
+                # sfm units per pixel along the line here: a far view's edge is coarser.
+                px = float(np.linalg.norm(uv[min(mid + 1, len(zs) - 1)] - uv[mid - 1])) / (2.0 * step)
                 if len(up) and label[mid + up[0]] >= 0:
-                    tops.append(zs[mid + up[0]] - 0.5 * step)
+                    tops.setdefault(v.name, []).append((zs[mid + up[0]] - 0.5 * step, 1.0 / max(px, 1e-12)))
                 down = np.nonzero(label[:mid][::-1] != door_label)[0]
                 if len(down) and label[mid - 1 - down[0]] >= 0:
-                    bottoms.append(zs[mid - 1 - down[0]] + 0.5 * step)
-        if len(tops) < options.door_mask_min_edges:
+                    bottoms.setdefault(v.name, []).append((zs[mid - 1 - down[0]] + 0.5 * step,
+                                                           1.0 / max(px, 1e-12)))
+        top = _robust_edge(tops, options)
+        if top is None:
             return None
-        se = 1.2533 / math.sqrt(len(tops))  # of a median
-        if len(bottoms) < options.door_mask_min_edges:
-            return float(np.median(tops)), se * float(np.std(tops)), None, None
-        return (float(np.median(tops)), se * float(np.std(tops)), float(np.median(bottoms)),
-                1.2533 / math.sqrt(len(bottoms)) * float(np.std(bottoms)))
+        bottom = _robust_edge(bottoms, options)
+        return (*top, None, None) if bottom is None else (*top, *bottom)
+
+
+def _robust_edge(per_view: dict, options: OrientOptions) -> tuple[float, float] | None:
+    """One edge's height and its standard error (sfm units) from what each view measured.
+
+    ``per_view``: view name -> [(edge height, sfm units per pixel there), ...] along the lines.
+    A view's mask errs as a whole, in pixels (its outline of the door is grown or shrunk by a few,
+    or a false blob joins it), so the lines of one view are not independent: each view gives one
+    height (the median of its lines) with the pixel size as its scale. Views farther than
+    ``door_mask_outlier_mads`` scaled MADs (in pixels, at least ``door_mask_min_spread_px``) from
+    the median are set aside; the edge is
+    the median of the rest weighted by 1 / pixel size squared, so near views (fine pixels) count
+    more, and the standard error is that of such a median of independent views.
+    None when fewer than ``door_mask_min_edges`` lines, or fewer than 2 views, show the edge.
+    """
+    if sum(len(v) for v in per_view.values()) < options.door_mask_min_edges or len(per_view) < 2:
+        return None
+    h = np.array([float(np.median([e for e, _ in v])) for v in per_view.values()])
+    size = np.array([float(np.median([s for _, s in v])) for v in per_view.values()])
+    med = float(np.median(h))
+    r = (h - med) / size  # pixels
+    # Clean masks put most edges on the same pixel (MAD 0), and one occluded view must still go.
+    mad = max(1.4826 * float(np.median(np.abs(r))), options.door_mask_min_spread_px)
+    keep = np.abs(r) <= options.door_mask_outlier_mads * mad
+    h, size = h[keep], size[keep]
+    w = 1.0 / size ** 2
+    order = np.argsort(h)
+    cum = np.cumsum(w[order])
+    edge = float(h[order][np.searchsorted(cum, 0.5 * cum[-1])])
+    r = (h - edge) / size
+    sigma_px = float(np.std(r, ddof=1)) if len(h) >= 2 else 0.0
+    return edge, 1.2533 * sigma_px / math.sqrt(float(np.sum(w)))
+
 
 
 __all__ = ["Alignment", "OrientResult", "orient_and_scale", "load_alignment", "world_cloud", "world_views"]
