@@ -219,3 +219,47 @@ def test_past_a_corner_the_neighbour_wall_margin_does_not_capture_a_ray():
     d = np.array([[6.1, 0.0, 1.5]]) - origin
     hit, _ = _first_wall_hit([b, a], origin, d / np.linalg.norm(d), margin=0.25)
     assert hit.tolist() == [1]
+
+
+def _paint_on_wall(ws, view, wall, u0, u1, z0, z1, label):
+    """Paint a rectangle of the wall face (world frame, metres) into ``view``'s mask as ``label``."""
+    mask = cv2.imread(str(ws.mask_path(view.name)), cv2.IMREAD_UNCHANGED)
+    layer = np.zeros_like(mask)
+    br._fill(layer, br.Opening("window", wall, u0, u1, z0, z1, 0.0).face_corners(), view, 1)
+    assert layer.any()
+    mask[layer > 0] = label
+    cv2.imwrite(str(ws.mask_path(view.name)), mask)
+
+
+def test_lift_drops_a_false_blob_seen_by_too_few_of_the_views_that_show_its_place(tmp_path):
+    """A false window lines up on w0 in 2 of the 4 views that show its place: half of them."""
+    ws = Workspace(tmp_path)
+    views = br.write_lift_workspace(ws, spurious_blob=False)
+    for i in (0, 2):
+        _paint_on_wall(ws, views[i], "w0", 2.6, 3.1, 0.3, 0.6, 2)
+    lenient = extract_openings(ws, OpeningOptions(min_view_fraction=0.0))
+    assert len(lenient.windows) == 5  # the blob passes min_views
+    strict = extract_openings(ws, OpeningOptions(min_view_fraction=0.6))
+    pairs, extra = br.match(strict.windows + strict.doors, br.OPENINGS, tol=0.05, on_face=True)
+    assert len(pairs) == len(br.OPENINGS) and extra == []
+    (drop,) = strict.dropped
+    assert drop["kind"] == "window" and drop["views"] == 2
+    assert drop["reason"] == "seen in 2 of the 4 views that show its place, min_view_fraction is 0.6"
+
+
+def test_a_rectangle_joining_two_windows_does_not_found_a_group_that_swallows_them():
+    """One view's mask bled over the wall between two windows: its rectangle is whole and the
+    largest, but agrees with no other view, so the views that agree found the two groups."""
+    from image2bim.openings import _group, _Rect
+
+    def rect(view, box, area_px):
+        return _Rect(view, "window", 0, np.array(box, float), np.ones(4, bool), area_px)
+
+    left = [rect(v, [1.0 + 0.01 * v, 2.2, 0.9, 2.1], 8000) for v in range(4)]
+    right = [rect(v, [3.6, 4.8 - 0.01 * v, 0.9, 2.1], 8000) for v in range(4)]
+    merged = rect(4, [1.0, 4.8, 0.9, 2.1], 25000)
+    groups = _group(left + [merged] + right, min_overlap=0.5, margin=0.1)
+    assert len(groups) == 2
+    founders = sorted(g[0].box[0] for g in groups)
+    assert founders[0] == pytest.approx(1.0, abs=0.05) and founders[1] == pytest.approx(3.6)
+    assert sorted(len(g) for g in groups) == [4, 5]  # the merged view joins one of them only
