@@ -193,3 +193,26 @@ def test_door_edges_read_off_the_masks_of_a_rendered_room(tmp_path):
     points_only = orient_and_scale(ws, OrientOptions(door_height_m=h, door_from_masks=False)).alignment
     assert points_only.scale_factor * a == pytest.approx(1.0, abs=0.03)
     assert abs(with_masks.scale_factor * a - 1) < abs(points_only.scale_factor * a - 1)
+
+
+def test_door_edge_from_views_is_a_pixel_weighted_median_without_outliers():
+    """Each view reads a door's top (sfm units) off its mask; a view errs as a whole, in pixels.
+
+    Ten near views (1 mm pixels) put the edge within a pixel of 1.000, three far views (1 cm pixels)
+    a few pixels high, one view's mask joined a false blob (30 cm high): the edge is the near
+    views', the blob is set aside and the error is of independent views, not of their lines.
+    """
+    from image2bim.options import OrientOptions
+    from image2bim.orient import _robust_edge
+
+    rng = np.random.default_rng(0)
+    per_view = {f"near{i}": [(1.0 + 0.001 * d, 0.001)] * 5 for i, d in enumerate(rng.normal(0, 1, 10))}
+    per_view.update({f"far{i}": [(1.03, 0.01)] * 5 for i in range(3)})
+    per_view["blob"] = [(1.3, 0.001)] * 5
+    edge, se = _robust_edge(per_view, OrientOptions())
+    assert edge == pytest.approx(1.0, abs=0.002)
+    # about 1.25 x the near views' 1 mm spread over sqrt(10) (the far views weigh 1 % each)
+    assert 0.0002 < se < 0.001
+    # a lone view, or fewer lines than door_mask_min_edges, says nothing
+    assert _robust_edge({"a": [(1.0, 0.001)] * 5}, OrientOptions()) is None
+    assert _robust_edge({"a": [(1.0, 0.001)] * 2, "b": [(1.0, 0.001)] * 2}, OrientOptions()) is None
