@@ -297,11 +297,12 @@ def format_bench(report: dict) -> str:
         for s in e["stage_seconds"]:
             if s not in stages:
                 stages.append(s)
-    head = f"{'scene':<12}" + "".join(f"{s[:8]:>9}" for s in stages) + f"{'total':>8}{'colmap':>8}{'own/col':>8}{'peak MB':>9}"
+    head = f"{'scene':<19}" + "".join(f"{s[:8]:>9}" for s in stages) + f"{'total':>8}{'colmap':>8}{'own/col':>8}{'peak MB':>9}"
     lines += ["wall time per stage, seconds (child process per scene)", head, "-" * len(head)]
     for e in report["scenes"]:
         ratio = e["own_seconds"] / e["colmap_seconds"] if e["colmap_seconds"] else None
-        lines.append(f"{e['kind']:<12}" + "".join(f"{_fmt(e['stage_seconds'].get(s), '.2f'):>9}" for s in stages)
+        name = f"{e['kind']} {e['backend']}"
+        lines.append(f"{name:<19}" + "".join(f"{_fmt(e['stage_seconds'].get(s), '.2f'):>9}" for s in stages)
                      + f"{e['total_seconds']:>8.1f}{e['colmap_seconds']:>8.1f}{_fmt(ratio, '.2f'):>8}"
                      f"{_fmt(e['peak_rss_mb'], '.0f'):>9}")
     lines.append("own/col: everything but pycolmap over pycolmap's time (target < 0.5)")
