@@ -122,6 +122,10 @@ class OrientOptions:
     door_mask_min_spread_px: float = 0.5
     """The views' spread of a door edge is taken as at least this, pixels, before outliers are set
     aside: a mask edge is only known to the pixel (not in the paper)."""
+    door_top_agreement_sigmas: float = 3.0
+    """A door top read off the masks and one read off the points that differ by no more than this
+    many combined standard errors are averaged; farther apart, the masks' is kept with the gap
+    added to its error (not in the paper)."""
     door_outlier_ratio: float = 0.2
     """Doors whose height differs from the median by more than this fraction are not used (a door
     seen only in part, or two stacked doors grouped together)."""

@@ -26,10 +26,12 @@ How the frame is found:
 * **Scale:** ``options.scale`` ("given", exact); else ``options.door_height_m`` ("door_height":
   the door points are grouped in plan; each door reaches from the floor in front of it to its
   top edge, read off the label masks (vertical lines on the door's wall face projected into
-  every view: where the run of door pixels ends), else midway between its highest points and the
+  every view: where the run of door pixels ends; one height per view, outlying views set aside,
+  the median weighted by pixel size, so imperfect masks that err by whole views do not move it),
+  averaged with the point-based top where the two agree, else midway between its highest points and the
   lowest wall points above it (falling back to the spread of its own points where neighbours
   are missing); the factor is the known height over the median door height; the uncertainty comes from the
-  spread between doors and the number of points); else "unscaled" (factor 1, uncertainty 1.0, and
+  spread between doors, between views and the number of points); else "unscaled" (factor 1, uncertainty 1.0, and
   every metre threshold of later stages is applied to reconstruction units).
 
 Helpers for the later stages: ``load_alignment(ws)``, ``world_cloud(ws)`` (the labelled cloud in
@@ -407,7 +409,8 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
     """Height of one door (rotated sfm frame, sfm units) and its relative uncertainty.
 
     ``edges``: (top, its standard error, bottom, its standard error) read off the masks, or None.
-    The top comes from the masks when given; the bottom from the floor first, because the floor
+    The top comes from the masks when given, averaged (inverse variance) with the points' top where
+    the two agree within ``door_top_agreement_sigmas``; the bottom from the floor first, because the floor
     inside the doorway is not door in the masks, so seen from above the mask's lower edge on the
     wall face sits above the sill (by the leaf's set-back times the slope of the view).
     """
@@ -430,10 +433,7 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
     # Sparse clouds leave gaps, so look higher above the door than across it.
     above = walls[(wu >= u0) & (wu <= u1) & (np.abs(wn) <= reach) & (walls[:, 2] > hi)
                   & (walls[:, 2] < hi + 2.0 * reach)]
-    if edges is not None:
-        top = edges[0]
-        var += edges[1] ** 2
-    elif len(above) >= options.door_min_neighbours:
+    if len(above) >= options.door_min_neighbours:
         # Neither label's points reach the edge (features on the edge itself are split between
         # the labels), so the edge is the middle of the gap between them; the k-th most extreme
         # point on each side, so one stray label does not move it.
@@ -441,10 +441,21 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
         wall_low = float(np.sort(above[:, 2])[k - 1])
         door_top = float(np.sort(z)[-k])
         top = 0.5 * (door_top + wall_low)
-        var += (wall_low - door_top) ** 2 / 12.0
+        top_var = (wall_low - door_top) ** 2 / 12.0
     else:
         top = hi + p * rough
-        var += p * (1.0 - p) * rough ** 2 / len(z)
+        top_var = p * (1.0 - p) * rough ** 2 / len(z)
+    if edges is not None:
+        # Two independent reads of one edge: where they agree, each sharpens the other (imperfect
+        # masks err by whole views); where they do not, the masks' edge is kept, but its error is
+        # at least the disagreement, since one of the two is wrong.
+        gap = edges[0] - top
+        if gap ** 2 <= options.door_top_agreement_sigmas ** 2 * (edges[1] ** 2 + top_var):
+            w_mask = top_var / max(top_var + edges[1] ** 2, 1e-300)
+            top, top_var = top + w_mask * gap, edges[1] ** 2 * top_var / max(top_var + edges[1] ** 2, 1e-300)
+        else:
+            top, top_var = edges[0], edges[1] ** 2 + gap ** 2
+    var += top_var
 
     fd = np.linalg.norm(floor[:, :2] - centre, axis=1) if len(floor) else np.zeros(0)
     near = max(reach + 0.5 * (u1 - u0), 0.5 * rough)
