@@ -216,3 +216,33 @@ def test_door_edge_from_views_is_a_pixel_weighted_median_without_outliers():
     # a lone view, or fewer lines than door_mask_min_edges, says nothing
     assert _robust_edge({"a": [(1.0, 0.001)] * 5}, OrientOptions()) is None
     assert _robust_edge({"a": [(1.0, 0.001)] * 2, "b": [(1.0, 0.001)] * 2}, OrientOptions()) is None
+
+
+def test_door_top_from_masks_and_points_is_averaged_where_they_agree_else_the_gap_is_its_error():
+    """A door about 2.03 high (rotated sfm frame, units): door points 0..2.0, wall points from 2.05
+    up, the floor at 0; the masks say its top is at 2.03 +- 0.01, or, wrongly, 2.3 +- 0.01."""
+    from image2bim.options import OrientOptions
+    from image2bim.orient import _one_door
+
+    rng = np.random.default_rng(1)
+    door = np.column_stack([rng.uniform(0, 1, 400), np.zeros(400), np.linspace(0.0, 2.0, 400)])
+    # wall points only over the middle of the door, where the stage looks for them
+    walls = np.column_stack([rng.uniform(0.3, 0.7, 300), np.zeros(300), np.linspace(2.05, 3.0, 300)])
+    floor = np.column_stack([rng.uniform(0, 1, 200), rng.uniform(-0.5, 0.5, 200), np.zeros(200)])
+    opts = OrientOptions()
+    k = opts.door_edge_rank  # the k-th most extreme point on each side of the gap
+    gap_lo, gap_hi = np.sort(door[:, 2])[-k], np.sort(walls[:, 2])[k - 1]
+    top_points, sigma_points = 0.5 * (gap_lo + gap_hi), (gap_hi - gap_lo) / math.sqrt(12.0)
+    assert 2.02 < top_points < 2.035 and 0.014 < sigma_points < 0.02
+    h_points, rel_points = _one_door(door, walls, floor, 0.0, opts)
+    assert h_points == pytest.approx(top_points, abs=1e-9)  # the floor is at 0
+    assert rel_points * h_points == pytest.approx(sigma_points, rel=1e-6)
+
+    h, rel = _one_door(door, walls, floor, 0.0, opts, edges=(2.03, 0.01, None, None))
+    w = sigma_points ** 2 / (sigma_points ** 2 + 0.01 ** 2)  # the masks' share
+    assert h == pytest.approx(top_points + w * (2.03 - top_points), abs=1e-9)
+    assert rel * h == pytest.approx(0.01 * sigma_points / math.hypot(0.01, sigma_points), rel=1e-6)
+
+    h, rel = _one_door(door, walls, floor, 0.0, opts, edges=(2.3, 0.01, None, None))
+    assert h == pytest.approx(2.3, abs=1e-9)
+    assert rel * h == pytest.approx(math.hypot(0.01, 2.3 - top_points), rel=1e-6)
