@@ -128,3 +128,26 @@ def small_room_options(run):
 
 def door_height_of(scene):
     return json.loads((scene.out_dir / "scene.json").read_text())["door_height_m"]
+
+
+@pytest.mark.slow
+def test_run_from_raw_images_with_the_tiny_models_goes_to_the_end(small_room_sfm, tmp_path, capsys):
+    """Issue 4: no --masks, the three ONNX models segment the frames; accuracy is not the point here."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent / "segment"))
+    from tiny_models import write_tiny_models
+
+    models = write_tiny_models(tmp_path / "models")
+    out = tmp_path / "ws"
+    shutil.copytree(small_room_sfm.ws.root, out)
+    scene = small_room_sfm.scene
+    code = main(["run", str(scene.out_dir / "images"), "--out", str(out), "--camera", scene.camera_arg,
+                 "--scale", "1.0", "--detector", str(models["detector"]),
+                 "--sam-encoder", str(models["sam_encoder"]), "--sam-decoder", str(models["sam_decoder"])])
+    assert code == 0, capsys.readouterr().err
+    report = json.loads((out / "report.json").read_text())
+    assert "segment" in json.dumps(report)
+    assert len(list((out / "masks").glob("*.png"))) == 20
+    assert validate_document(json.loads((out / "bim.json").read_text())) == []
