@@ -152,8 +152,10 @@ def test_second_run_is_skipped_and_a_changed_option_reruns(box, tmp_path):
     assert read_record(ws, "orient")["counts"]["doors"] == 3
 
 
-def test_door_edges_read_off_the_masks_of_a_rendered_room(tmp_path):
-    """True-depth points and label masks of a rendered room: the masks place the door's top edge."""
+def _rendered_room(tmp_path, floor_points=True):
+    """A workspace of true-depth points and label masks of a rendered room (doors' leaves set back
+    behind the wall face, as the synthetic buildings are) in an arbitrary frame scaled by ``a``;
+    returns (workspace, a, door height in metres)."""
     import cv2
 
     from image2bim.atomic import write_json
@@ -184,15 +186,32 @@ def test_door_edges_read_off_the_masks_of_a_rendered_room(tmp_path):
         ws.masks.mkdir(exist_ok=True)
         cv2.imwrite(str(ws.mask_path(f"f{k}")), frame.labels)
     world = np.concatenate(pts) + rng.normal(0, 0.005, (16 * 400, 3))
-    write_cloud(ws.cloud, LabelledCloud(a * world @ Q.T, np.zeros((len(world), 3), np.uint8),
-                                        np.concatenate(labels), np.ones(len(world), np.float32)))
+    labels = np.concatenate(labels)
+    keep = np.ones(len(world), bool) if floor_points else labels != FLOOR
+    write_cloud(ws.cloud, LabelledCloud(a * world[keep] @ Q.T, np.zeros((int(keep.sum()), 3), np.uint8),
+                                        labels[keep], np.ones(int(keep.sum()), np.float32)))
     write_json(ws.poses_json, views_to_json(views))
-    h = building.door_height_m
+    return ws, a, building.door_height_m
+
+
+def test_door_edges_read_off_the_masks_of_a_rendered_room(tmp_path):
+    """True-depth points and label masks of a rendered room: the masks place the door's top edge."""
+    ws, a, h = _rendered_room(tmp_path)
     with_masks = orient_and_scale(ws, OrientOptions(door_height_m=h)).alignment
     assert with_masks.scale_factor * a == pytest.approx(1.0, abs=0.005)
     points_only = orient_and_scale(ws, OrientOptions(door_height_m=h, door_from_masks=False)).alignment
     assert points_only.scale_factor * a == pytest.approx(1.0, abs=0.03)
     assert abs(with_masks.scale_factor * a - 1) < abs(points_only.scale_factor * a - 1)
+
+
+def test_without_floor_points_the_door_bottom_is_read_off_the_masks_on_the_leaf(tmp_path):
+    """No floor in the cloud: the door's bottom comes from the masks, read on the leaf's plane, where
+    the leaf meets the floor; on the wall face it would sit high by the floor seen in the recess
+    between face and leaf (set back 8 cm: about 1.5 % of the scale from a camera at 1.5 m)."""
+    ws, a, h = _rendered_room(tmp_path, floor_points=False)
+    assert not np.any(read_cloud(ws.cloud).labels == FLOOR)
+    alignment = orient_and_scale(ws, OrientOptions(door_height_m=h)).alignment
+    assert alignment.scale_factor * a == pytest.approx(1.0, abs=0.004)
 
 
 def test_door_edge_from_views_is_a_pixel_weighted_median_without_outliers():

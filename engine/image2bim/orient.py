@@ -30,7 +30,9 @@ How the frame is found:
   the median weighted by pixel size, so imperfect masks that err by whole views do not move it),
   averaged with the point-based top where the two agree, else midway between its highest points and the
   lowest wall points above it (falling back to the spread of its own points where neighbours
-  are missing); the factor is the known height over the median door height; the uncertainty comes from the
+  are missing); without floor points the bottom too is read off the masks, on the leaf's plane
+  (on the wall face the floor seen in the recess before a set-back leaf would lift it); the
+  factor is the known height over the median door height; the uncertainty comes from the
   spread between doors, between views and the number of points); else "unscaled" (factor 1, uncertainty 1.0, and
   every metre threshold of later stages is applied to reconstruction units).
 
@@ -410,9 +412,8 @@ def _one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: f
 
     ``edges``: (top, its standard error, bottom, its standard error) read off the masks, or None.
     The top comes from the masks when given, averaged (inverse variance) with the points' top where
-    the two agree within ``door_top_agreement_sigmas``; the bottom from the floor first, because the floor
-    inside the doorway is not door in the masks, so seen from above the mask's lower edge on the
-    wall face sits above the sill (by the leaf's set-back times the slope of the view).
+    the two agree within ``door_top_agreement_sigmas``; the bottom from the floor first, else from
+    the masks' bottom edge (read on the leaf's plane, see ``_MaskViews.door_edges``).
     """
     p = options.door_extent_percentile / 100.0
     z = door[:, 2]
@@ -497,11 +498,12 @@ class _MaskViews:
 
         The bottom pair is None when too few lines show the bottom edge.
 
-        Vertical lines across the middle of the door on its wall face are projected into every
-        view; along each, the run of door pixels through the door's middle ends at the door's
-        top and bottom edges (the masks outline the opening on the wall face, so the edges lie
-        in that plane). A run that reaches the image border or the end of the line is not an
-        edge. None when fewer than ``door_mask_min_edges`` lines show the top edge.
+        Vertical lines across the middle of the door are projected into every view; along each,
+        the run of door pixels through the door's middle ends at the door's top and bottom edges.
+        The top is read on the wall face (the masks outline the opening there), the bottom on
+        the leaf's plane (its points), where leaf meets floor. A run that reaches the image
+        border or the end of the line is not an edge. None when fewer than
+        ``door_mask_min_edges`` lines show the top edge.
         """
         from .labels import DOOR as door_label
 
@@ -517,13 +519,19 @@ class _MaskViews:
         u0, u1 = np.percentile(u, [10.0, 90.0])
         wu, wn = (walls[:, :2] - centre) @ along, (walls[:, :2] - centre) @ across
         beside = (np.abs(wu) <= 0.5 * (u1 - u0) + 0.5 * rough) & (np.abs(wn) <= 0.3 * rough)
-        face = float(np.median(wn[beside])) if beside.sum() >= 10 else float(np.median((door[:, :2] - centre) @ across))
+        leaf = float(np.median((door[:, :2] - centre) @ across))
+        face = float(np.median(wn[beside])) if beside.sum() >= 10 else leaf
         step = rough / 400.0
         zs = np.arange(lo - 0.5 * rough, hi + 0.5 * rough, step)
         mid = int(np.argmin(np.abs(zs - 0.5 * (lo + hi))))
         tops, bottoms = {}, {}  # view name -> that view's edge heights along the lines
-        for uc in np.linspace(u0 + 0.2 * (u1 - u0), u1 - 0.2 * (u1 - u0), 5):
-            xy = centre + along * uc + across * face
+        # The top is read on the wall face, the bottom on the leaf's own plane (its points): a leaf
+        # set back into the wall leaves floor between the face and the leaf, which a view from
+        # above sees through the face-plane line's foot, so there the run of door pixels ends high.
+        lines = [(uc, plane) for uc in np.linspace(u0 + 0.2 * (u1 - u0), u1 - 0.2 * (u1 - u0), 5)
+                 for plane in dict.fromkeys((face, leaf))]
+        for uc, plane in lines:
+            xy = centre + along * uc + across * plane
             line = np.column_stack([np.full(len(zs), xy[0]), np.full(len(zs), xy[1]), zs])
             for v in self.views:
                 uv, depth = project(line, v.intrinsics, v.pose)
@@ -544,10 +552,10 @@ class _MaskViews:
                 up = np.nonzero(label[mid:] != door_label)[0]
                 # sfm units per pixel along the line here: a far view's edge is coarser.
                 px = float(np.linalg.norm(uv[min(mid + 1, len(zs) - 1)] - uv[mid - 1])) / (2.0 * step)
-                if len(up) and label[mid + up[0]] >= 0:
+                if plane == face and len(up) and label[mid + up[0]] >= 0:
                     tops.setdefault(v.name, []).append((zs[mid + up[0]] - 0.5 * step, 1.0 / max(px, 1e-12)))
                 down = np.nonzero(label[:mid][::-1] != door_label)[0]
-                if len(down) and label[mid - 1 - down[0]] >= 0:
+                if plane == leaf and len(down) and label[mid - 1 - down[0]] >= 0:
                     bottoms.setdefault(v.name, []).append((zs[mid - 1 - down[0]] + 0.5 * step,
                                                            1.0 / max(px, 1e-12)))
         top = _robust_edge(tops, options)
