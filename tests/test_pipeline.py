@@ -6,12 +6,13 @@ second run does no work, and that the run command fails cleanly on bad input.
 
 import json
 import shutil
+from dataclasses import replace
 
 import pytest
 
 from image2bim.cli import main
 from image2bim.evaluate import evaluate
-from image2bim.options import PosesOptions, RunOptions
+from image2bim.options import RunOptions
 from image2bim.pipeline import run_pipeline
 from image2bim.schema import load_bim, validate_document
 
@@ -26,17 +27,15 @@ def room_run(small_room_sfm, tmp_path_factory):
     shutil.copytree(small_room_sfm.ws.root, out)
     door_height = json.loads((scene.out_dir / "scene.json").read_text())["door_height_m"]
     options = RunOptions(poses=small_room_sfm.options)
-    from dataclasses import replace
-
     options = replace(options, orient=replace(options.orient, door_height_m=door_height))
     first = run_pipeline(scene.out_dir / "images", out, masks=scene.out_dir / "masks", options=options)
     second = run_pipeline(scene.out_dir / "images", out, masks=scene.out_dir / "masks", options=options)
-    return scene, first, second
+    return scene, first, second, options
 
 
 @pytest.mark.slow
 def test_every_stage_runs_in_order_and_writes_a_valid_bim_json(room_run):
-    scene, first, _ = room_run
+    scene, first, _, _ = room_run
     assert [s.name for s in first.stages] == STAGES
     doc = json.loads(first.bim_json.read_text())
     assert validate_document(doc) == []
@@ -48,7 +47,7 @@ def test_every_stage_runs_in_order_and_writes_a_valid_bim_json(room_run):
 
 @pytest.mark.slow
 def test_the_small_room_is_recovered(room_run):
-    scene, first, _ = room_run
+    scene, first, _, _ = room_run
     metrics = evaluate(load_bim(first.bim_json), load_bim(scene.out_dir / "gt_bim.json"))
     # A 20-frame 320x240 walk is far below the bench's scenes; these bounds catch a broken chain.
     assert metrics.walls.matched == metrics.walls.true == 4
@@ -58,7 +57,7 @@ def test_the_small_room_is_recovered(room_run):
 
 @pytest.mark.slow
 def test_a_second_run_skips_every_stage(room_run):
-    _, first, second = room_run
+    _, first, second, _ = room_run
     assert [s.skipped for s in second.stages] == [True] * len(STAGES)
     assert second.bim_json.read_bytes() == first.bim_json.read_bytes()
 
@@ -87,7 +86,7 @@ def test_an_external_cloud_in_the_paper_palette_replaces_the_cloud_stage(room_ru
     from image2bim.cloud_io import read_cloud
     from image2bim.labels import PALETTES
 
-    scene, first, _ = room_run
+    scene, first, _, room_options = room_run
     cloud = read_cloud(first.workspace.cloud)
     colours = np.zeros((len(cloud), 3), np.uint8)
     for cid, rgb in PALETTES["paper-interior"].items():
@@ -101,10 +100,7 @@ def test_an_external_cloud_in_the_paper_palette_replaces_the_cloud_stage(room_ru
 
     out = tmp_path / "ws"
     shutil.copytree(first.workspace.root, out)
-    from dataclasses import replace
-
-    options = RunOptions(poses=small_room_options(first), frames=replace(RunOptions().frames, label_format="paper-interior"))
-    options = replace(options, orient=replace(options.orient, door_height_m=door_height_of(scene)))
+    options = replace(room_options, frames=replace(room_options.frames, label_format="paper-interior"))
     # No masks: --labels speaks of the cloud's colours, and openings come from its labelled points.
     run = run_pipeline(scene.out_dir / "images", out, masks=None, options=options, cloud=ply)
     assert run.backend == "external"
@@ -115,19 +111,6 @@ def test_an_external_cloud_in_the_paper_palette_replaces_the_cloud_stage(room_ru
     metrics = evaluate(doc, load_bim(scene.out_dir / "gt_bim.json"))
     assert metrics.walls.matched == 4
     assert metrics.windows.found == metrics.windows.true
-
-
-def small_room_options(run):
-    """The poses options the shared workspace was made with (read back from its stage record)."""
-    from image2bim.stages import read_record
-
-    rec = read_record(run.workspace, "poses")["fingerprint"]["options"]
-    rec["camera"] = tuple(rec["camera"]) if rec.get("camera") else None
-    return PosesOptions(**rec)
-
-
-def door_height_of(scene):
-    return json.loads((scene.out_dir / "scene.json").read_text())["door_height_m"]
 
 
 @pytest.mark.slow
