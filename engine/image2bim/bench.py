@@ -54,8 +54,9 @@ def render_if_needed(kind: str, scene_dir: Path, seed: int, images: int | None, 
     return json.loads(scene_json.read_text(encoding="utf-8"))
 
 
-def run_args(scene: dict, scene_dir: Path, run_dir: Path, extra=()) -> list[str]:
-    return [str(scene_dir / "images"), "--out", str(run_dir), "--masks", str(scene_dir / "masks"),
+def run_args(scene: dict, scene_dir: Path, run_dir: Path, extra=(), masks=None) -> list[str]:
+    """``image2bim run`` arguments for a rendered scene: its true masks (or ``masks``), camera, door height."""
+    return [str(scene_dir / "images"), "--out", str(run_dir), "--masks", str(masks or scene_dir / "masks"),
             "--camera", scene["camera_arg"], "--door-height", str(scene["door_height_m"]), *extra]
 
 
@@ -80,8 +81,9 @@ def stage_records(run_dir: Path) -> tuple[dict, float, dict]:
 
 
 def run_scene(kind: str, scene_dir, run_dir, seed: int = 0, images: int | None = None,
-              extra_args=(), child_process: bool = False, progress_bars: bool = False) -> SceneRun:
-    """Render (if needed), run the pipeline with the true masks, evaluate against the truth."""
+              extra_args=(), child_process: bool = False, progress_bars: bool = False,
+              masks=None) -> SceneRun:
+    """Render (if needed), run the pipeline with the true masks (or ``masks``), evaluate against the truth."""
     from .evaluate import evaluate
     from .schema import load_bim
 
@@ -89,7 +91,7 @@ def run_scene(kind: str, scene_dir, run_dir, seed: int = 0, images: int | None =
     t0 = time.perf_counter()
     scene = render_if_needed(kind, scene_dir, seed, images)
     render_seconds = time.perf_counter() - t0
-    args = run_args(scene, scene_dir, run_dir, extra_args)
+    args = run_args(scene, scene_dir, run_dir, extra_args, masks)
     peak, run = None, None
     if child_process:
         import tempfile
@@ -225,38 +227,24 @@ def bench(out, scenes, seed=0, images=None, openings=("lift", "dbscan"), mask_no
 
 def _noise_variant(kind, scene_dir, run_dir, out, level, seed, images, method, backend_args) -> dict:
     """Rerun from the cloud stage on with the true masks degraded at ``level`` (poses are reused)."""
-    import cv2
-    import numpy as np
-
-    from .atomic import atomic_path
     from .evaluate import check_targets
-    from .segment.noise import degrade_masks
+    from .segment.noise import degrade_mask_folder
 
     noisy = out / kind / f"masks-noise-{level:g}"
     if not noisy.exists():
-        rng = np.random.default_rng(seed + int(level * 1000))
         tmp_dir = noisy.with_name(noisy.name + ".tmp")
-        tmp_dir.mkdir(parents=True, exist_ok=True)
-        for path in sorted((scene_dir / "masks").glob("*.png")):
-            mask = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-            with atomic_path(tmp_dir / path.name) as tmp:
-                cv2.imwrite(str(tmp), degrade_masks(mask, level, rng))
-        os.replace(tmp_dir, noisy)
+        degrade_mask_folder(scene_dir / "masks", tmp_dir, level, seed=seed)
+        os.replace(tmp_dir, noisy)  # a killed bench leaves no half-degraded folder under the final name
     alt_dir = run_dir.with_name(f"{run_dir.name}-noise-{level:g}")
     _copy_upstream(run_dir, alt_dir)
-    scene = json.loads((scene_dir / "scene.json").read_text(encoding="utf-8"))
-    args = run_args(scene, scene_dir, alt_dir, ["--openings", method, *backend_args])
-    args[args.index("--masks") + 1] = str(noisy)
-    proc = subprocess.run([sys.executable, "-m", "image2bim", "run", *args, "--json"],
-                          capture_output=True, text=True)
-    if proc.returncode != 0:
-        return {"variant": f"mask-noise={level:g}", "error": proc.stderr.strip()[-400:]}
-    from .evaluate import evaluate
-    from .schema import load_bim
-
-    metrics = evaluate(load_bim(alt_dir / "bim.json"), load_bim(scene_dir / "gt_bim.json"))
-    return {"variant": f"mask-noise={level:g}", "metrics": metrics_row(metrics),
-            "targets_missed": check_targets(metrics, _targets_for(kind))}
+    variant = f"mask-noise={level:g}"
+    try:
+        alt = run_scene(kind, scene_dir, alt_dir, seed=seed, images=images, child_process=True,
+                        extra_args=["--openings", method, *backend_args], masks=noisy)
+    except StageError as exc:
+        return {"variant": variant, "error": str(exc)[-400:]}
+    return {"variant": variant, "metrics": metrics_row(alt.metrics),
+            "targets_missed": check_targets(alt.metrics, _targets_for(kind))}
 
 
 def _fmt(v, spec):
