@@ -23,7 +23,8 @@ from image2bim.geometry.plan import footprint, overlap_cells
 from image2bim.labels import CEILING, FLOOR, WALL
 from image2bim.options import WallOptions
 from image2bim.walls import extract_walls
-from image2bim.walls.boundaries import contact_pixels, lift
+from image2bim.geometry.contacts import contact_pixels
+from image2bim.walls.boundaries import lift
 from image2bim.walls.fuse import fuse_walls
 from image2bim.workspace import Workspace
 
@@ -108,7 +109,7 @@ def test_occluded_foot_is_no_contact(tmp_path):
     near_cupboard = 0
     for v in views:
         mask = cv2.imread(str(ws.mask_path(v.name)), cv2.IMREAD_UNCHANGED)
-        px, _ = contact_pixels(mask, v, WALL, FLOOR, options)
+        px, _ = contact_pixels(mask, v, WALL, FLOOR, options.boundary_clear_px, options.boundary_max_tilt_deg)
         if not len(px):
             continue
         # No contact has a pixel of another label within boundary_clear_px.
@@ -137,7 +138,7 @@ def test_rolled_camera_reads_the_contact_along_its_up():
     counts = {}
     for v in (view, upright):
         mask = br.render_mask(v)
-        px, _ = contact_pixels(mask, v, WALL, FLOOR, options)
+        px, _ = contact_pixels(mask, v, WALL, FLOOR, options.boundary_clear_px, options.boundary_max_tilt_deg)
         xy, _ = lift(v, px, 0.0, options)
         on_w0 = np.abs(xy[:, 1]) < 0.02
         counts[v.name] = int(on_w0.sum())
@@ -155,7 +156,11 @@ def test_a_ceiling_contact_seen_from_above_and_a_floor_contact_seen_from_below_a
     up = View("up", br.K, Pose.look_at((3.0, 3.0, 1.4), (3.0, 0.0, 2.6)))  # the middle row's rays rise
     down = View("down", br.K, Pose.look_at((3.0, 3.0, 4.0), (3.0, 0.0, 2.8)))  # they fall
     options = WallOptions()
-    count = lambda mask, v, upper, lower, looking: len(contact_pixels(mask, v, upper, lower, options, looking)[0])  # noqa: E731
+
+    def count(mask, v, upper, lower, looking):
+        return len(contact_pixels(mask, v, upper, lower, options.boundary_clear_px, options.boundary_max_tilt_deg,
+                                  looking)[0])
+
     assert count(head, up, CEILING, WALL, 1) == count(head, up, CEILING, WALL, 0) > w // 2
     assert count(head, down, CEILING, WALL, 1) == 0 < count(head, down, CEILING, WALL, 0)
     assert count(foot, down, WALL, FLOOR, -1) == count(foot, down, WALL, FLOOR, 0) > w // 2

@@ -80,7 +80,37 @@ class OrientOptions:
     plan_axis_window_deg: float = 7.5
     """Wall normals within this of the folded (modulo 90) histogram peak refine the plan axes, degrees."""
     floor_percentile: float = 0.5
-    """Without floor points z = 0 is this percentile of the wall points' heights, percent."""
+    """Without floor points, and without the walls' foot in the masks, z = 0 is this percentile of
+    the wall points' heights, percent."""
+    ground_from_masks: bool = True
+    """Without floor points, put z = 0 where the masks show the walls' foot (wall pixels over
+    background or floor, ``orient/ground.py``), not at the wall points' lowest (not in the paper)."""
+    ground_min_views: int = 3
+    """Fewer views showing the walls' foot than this: z = 0 from the wall points."""
+    ground_min_pixels: int = 20
+    """Straight runs of fewer foot contacts are not used."""
+    ground_min_points: int = 10
+    """A run needs this many front-most wall points above it for its wall's plane."""
+    ground_clear_px: int = 2
+    """A foot contact counts only when no pixel of a third label lies within this, pixels (as
+    ``WallOptions.boundary_clear_px``)."""
+    ground_max_tilt_deg: float = 30.0
+    """The wall pixel lies above the background pixel within this of the image's up, degrees."""
+    ground_split_px: float = 2.0
+    """A run of contacts is split where it leaves its chord by more than this, pixels (the corners)."""
+    ground_band_px_fraction: float = 0.15
+    """The wall points projected up to this share of the image height above a run give its plane."""
+    ground_strip_px: float = 16.0
+    """Along a run, the front-most wall points are chosen in strips of this width, pixels."""
+    ground_depth_tolerance: float = 0.05
+    """A point is front-most when within this share of its strip's nearest depth."""
+    ground_outlier_mads: float = 3.0
+    """Points farther from the fitted plane than this many scaled MADs are set aside."""
+    ground_low_percentile: float = 25.0
+    """The views' lowest feet: this percentile of them is the ground's first guess, percent."""
+    ground_band_fraction: float = 0.03
+    """A view's feet within this share of the walls' height (p2..p98) of that guess are on the
+    ground; higher ones are occluders in front of the wall or walls standing on a roof."""
     door_cluster_eps_fraction: float = 0.25
     """Doors are grouped in plan by DBSCAN with radius = this fraction of all door points' vertical
     extent (p2..p98), since metres are not known yet (0.25 of a 2.1 m door: about 0.5 m)."""

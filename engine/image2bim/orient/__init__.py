@@ -17,8 +17,9 @@ How the frame is found:
   point roughly up. Without usable walls or floor, the cameras alone give up.
 * **Plan axes** follow the dominant wall direction: horizontal wall-normal angles folded modulo
   90 degrees, the histogram's peak refined by a circular mean. Walls then run along x and y.
-* **Origin:** z = 0 at the floor (median floor height; without floor points the lowest wall
-  points), x = y = 0 at the middle of the walls' plan extent.
+* **Origin:** z = 0 at the floor (median floor height; without floor points where the masks show
+  the walls' foot, ``ground.py``; without that the lowest wall points), x = y = 0 at the middle of
+  the walls' plan extent.
 * **Scale:** ``options.scale`` ("given", exact); else ``options.door_height_m`` ("door_height":
   the door points are grouped in plan; each door reaches from the floor in front of it to its
   top edge, read off the label masks (vertical lines on the door's wall face projected into
@@ -35,7 +36,7 @@ How the frame is found:
 The later stages read the result through ``artifacts.alignment`` (``load_alignment``,
 ``load_world_cloud``, ``load_world_views``). The package: ``axes.py`` (up, plan axes, origin),
 ``doors.py`` (the door-height scale from the points), ``door_masks.py`` (door edges read off the
-label masks).
+label masks), ``ground.py`` (the walls' foot read off the masks).
 """
 
 
@@ -65,6 +66,7 @@ from .cues import ScaleCue, fuse
 from .door_masks import MaskViews
 from .doors import door_cue
 from .geo import gps_cue, metric_poses_cue
+from .ground import ground_from_masks
 from .markers import marker_cue
 
 STAGE = "orient"
@@ -127,11 +129,19 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
 
     progress.update(0.6, message="origin")
-    origin = origin_of(pts @ rot.T, cloud.labels, options)
+    pts_r = pts @ rot.T
+    origin = origin_of(pts_r, cloud.labels, options)
+    masks = MaskViews(ws, views, rot) if views and ws.masks.is_dir() else None
+    ground = None
+    if options.ground_from_masks and masks is not None and len(floor_pts) < options.min_surface_points:
+        progress.update(0.65, message="ground")
+        ground = ground_from_masks(masks, pts_r[cloud.labels == WALL], options)
+    lowest_walls = float(origin[2])
+    if ground is not None:
+        origin[2] = ground.z
 
     progress.update(0.7, message="scale")
-    pts_r = pts @ rot.T
-    cues, messages, georef = _cues(ws, pts_r, cloud.labels, origin, views, rot, options, len(floor_pts))
+    cues, messages, georef = _cues(ws, pts_r, cloud.labels, origin, views, rot, options, len(floor_pts), masks)
     cues += list(extra_cues)
     door_heights = next((tuple(d["height_sfm"] for d in c.detail.get("doors", []) if d["used"])
                          for c in cues if c.name == "door_height"), ())
@@ -158,13 +168,25 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     write_alignment(ws, alignment)
     counts = {"wall_normals": int(len(wall_n)), "floor_ceiling_normals": int(len(flat_n)),
               "views": len(views), "doors": len(door_heights), "scale_method": method,
-              "cues": [c.name for c in cues if c.used]}
+              "cues": [c.name for c in cues if c.used], "ground": _ground_counts(ground, lowest_walls, factor,
+                                                                               len(floor_pts), options)}
     record_stage(ws, STAGE, stamp, [ws.alignment_json], time.perf_counter() - t0, counts)
     progress.update(1.0, message=f"scale {method}")
     return OrientResult(alignment, skipped=False, counts=counts)
 
 
-def _cues(ws, pts_r, labels, origin, views, rot, options: OrientOptions, n_floor: int):
+def _ground_counts(ground, lowest_walls: float, factor: float, n_floor: int, options: OrientOptions) -> dict:
+    """Where z = 0 came from, for the stage record: the floor points, the walls' foot in the masks
+    (with how far, metres, that is from the wall points' lowest), or the wall points."""
+    if n_floor >= options.min_surface_points:
+        return {"from": "floor_points"}
+    if ground is None:
+        return {"from": "wall_points"}
+    return {"from": "masks", "views": ground.views, "runs": ground.runs, "se_m": round(ground.se * factor, 5),
+            "above_lowest_walls_m": round((ground.z - lowest_walls) * factor, 5)}
+
+
+def _cues(ws, pts_r, labels, origin, views, rot, options: OrientOptions, n_floor: int, masks: MaskViews | None):
     """The scale cues that can be measured, one line for each asked for that cannot, and a georeference."""
     cues: list[ScaleCue] = []
     messages: list[str] = []
@@ -173,8 +195,8 @@ def _cues(ws, pts_r, labels, origin, views, rot, options: OrientOptions, n_floor
         cues.append(ScaleCue("given", float(options.scale), 0.0))
     if options.door_height_m is not None:
         floor_z = origin[2] if n_floor >= options.min_surface_points else None
-        masks = MaskViews(ws, views, rot) if options.door_from_masks else None
-        cue = door_cue(pts_r, labels, floor_z, options.door_height_m, options, masks)
+        cue = door_cue(pts_r, labels, floor_z, options.door_height_m, options,
+                       masks if options.door_from_masks else None)
         if cue is None:
             least = (f"{options.door_min_points}, or {options.door_min_points_masked} whose top the masks read"
                      if masks is not None else f"{options.door_min_points}")

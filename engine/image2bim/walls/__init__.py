@@ -52,8 +52,8 @@ they disagree, recorded in walls.json's ``fusion``); a wall the points missed is
 A wall whose top came from its points (no ceiling beside it: an exterior wall) is raised to its top
 edge against the background in the masks, seen in ``sky_min_views`` views (``lines.sky_tops``).
 Each wall lists its ``sources`` (points, floor_line, ceiling_line), ``views`` and ``offset_se``. The
-floor is its points' median height, else z = 0 (orient's, from the wall points), else
-``camera_height_m`` below the cameras.
+floor is its points' median height, else z = 0 (orient's: the walls' foot in the masks, else the
+lowest wall points), else ``camera_height_m`` below the cameras.
 
 Without a metric scale (orient "unscaled") every metre option applies to reconstruction units.
 Ids ``w0, w1, ...`` go counter-clockwise around the middle of the walls, starting at -x.
@@ -192,7 +192,8 @@ def _point_walls(ws, wall, floor, ceiling, views, options, progress):
 
 def _floor_z(floor: np.ndarray, n_wall: int, views, options: WallOptions) -> float:
     """The floor's height: its points' median; else z = 0 when there are wall points (the orient
-    stage's floor: their lowest); else ``camera_height_m`` below the cameras' median."""
+    stage's floor: the walls' foot in the masks, else their lowest); else ``camera_height_m`` below
+    the cameras' median."""
     if len(floor) >= options.level_min_points:
         return float(np.median(floor[:, 2]))
     if n_wall >= options.min_points:

@@ -1,0 +1,170 @@
+"""Where the walls stand, read off the label masks: z = 0 when the cloud has no floor points.
+
+The paper's palettes have no ground or floor class, so an exterior (and a palette interior) has no
+floor points, and z = 0 was a low percentile of the wall points' heights: where SfM happened to
+find points near the wall's foot. That sits above the true ground (5 to 10 cm on the synthetic
+house and facade) and moves with the points (1 cm between two seeds of one facade), and every
+opening's height moves with it.
+
+Every view shows the foot of the walls it sees: wall pixels directly above background (or floor)
+pixels, read as the walls stage reads its floor contacts (clear of any third label, the ray going
+down; ``geometry/contacts.py``). Each straight run of such contacts lies on the visible wall. That
+wall's plane comes from the wall points projected just above the run (the front-most of them, so a
+wall hidden behind it does not count), fitted as a vertical plane in plan; the run's rays meet it
+at the foot's height.
+
+Not every wall-over-background edge is the ground: a bush or a parked car in front of a wall, a
+storey set back onto a roof, a box against a room's wall all make one higher up. The ground is the
+lowest that many views agree on. Each view's lowest foot is taken, and the ``ground_low_percentile``
+of those (the lowest few views may be mis-segmented) is the low; each view's feet within
+``ground_band_fraction`` of the walls' height of the low give that view's foot (their median), and
+the median of the views' is z = 0. Its standard error comes from the spread of the views.
+
+All in the rotated sfm frame (z up, sfm units: the scale is not known yet).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from ..geometry.camera import View, pixel_rays, project
+from ..geometry.contacts import contact_pixels, image_up, runs
+from ..labels import BACKGROUND, FLOOR, WALL
+from ..options import OrientOptions
+from .door_masks import MaskViews
+from .doors import MEDIAN_SE_FACTOR
+
+MAD_TO_SIGMA = 1.4826
+
+
+class Ground(NamedTuple):
+    """The walls' foot read off the masks, rotated sfm frame, sfm units."""
+
+    z: float
+    se: float
+    """Standard error of ``z`` from the spread between views."""
+    views: int
+    """Views whose feet were used."""
+    runs: int
+    """Straight runs of contacts behind them."""
+
+
+def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOptions) -> Ground | None:
+    """The height of the walls' foot (module docstring), or None when fewer than ``ground_min_views``
+    views show it."""
+    walls = np.asarray(walls, float)
+    if len(walls) < options.ground_min_points or not masks.views:
+        return None
+    if len(walls) > options.max_normal_points:  # a fixed sample bounds the time, as for the normals
+        walls = walls[np.random.default_rng(options.seed).choice(len(walls), options.max_normal_points,
+                                                                 replace=False)]
+    feet = []  # per view: (median foot, number of runs)
+    for view in masks.views:
+        mask = masks.mask(view.name)
+        k = view.intrinsics
+        if mask is None or mask.shape != (k.height, k.width):
+            continue
+        zs = view_feet(mask, view, walls, options)
+        if zs:
+            feet.append(zs)
+    lows = [float(np.min(z)) for z in feet]
+    if len(lows) < options.ground_min_views:
+        return None
+    # The lowest foot of each view: higher edges in the same view are occluders or set-back walls.
+    lows = np.array(lows)
+    lo, hi = np.percentile(walls[:, 2], [2.0, 98.0])
+    band = options.ground_band_fraction * float(hi - lo)
+    low = float(np.percentile(lows, options.ground_low_percentile))
+    near = np.array([float(np.median([v for v in z if abs(v - low) <= band] or [np.nan])) for z in feet])
+    near = near[np.isfinite(near)]
+    if len(near) < options.ground_min_views:
+        return None
+    z = float(np.median(near))
+    spread = MAD_TO_SIGMA * float(np.median(np.abs(near - z)))
+    return Ground(z, MEDIAN_SE_FACTOR * spread / math.sqrt(len(near)), int(len(near)),
+                  int(sum(len(f) for f in feet)))
+
+
+def view_feet(mask: np.ndarray, view: View, walls: np.ndarray, options: OrientOptions) -> list[float]:
+    """One view's feet: for each straight run of wall-over-background (or floor) contacts, the median
+    height where its rays meet the vertical plane of the wall points just above it."""
+    uv, depth = project(walls, view.intrinsics, view.pose)
+    k = view.intrinsics
+    seen = (depth > 0) & (uv[:, 0] >= 0) & (uv[:, 1] >= 0) & (uv[:, 0] < k.width) & (uv[:, 1] < k.height)
+    uv, depth, pts = uv[seen], depth[seen], walls[seen]
+    band_px = options.ground_band_px_fraction * k.height
+    out = []
+    for lower in (BACKGROUND, FLOOR):
+        pixels, marks = contact_pixels(mask, view, WALL, lower, options.ground_clear_px,
+                                       options.ground_max_tilt_deg, looking=-1)
+        for idx in runs(pixels, marks, view, options.ground_split_px):
+            if len(idx) < options.ground_min_pixels:
+                continue
+            px = pixels[idx]
+            z = _foot(view, px, uv, depth, pts, band_px, image_up(view, px.mean(axis=0, keepdims=True))[0], options)
+            if z is not None:
+                out.append(z)
+    return out
+
+
+def _foot(view: View, px: np.ndarray, uv: np.ndarray, depth: np.ndarray, pts: np.ndarray, band_px: float,
+          up: np.ndarray, options: OrientOptions) -> float | None:
+    """The median height where the rays of one run of contacts ``px`` meet its wall's vertical plane."""
+    across = np.array([-up[1], up[0]])
+    s_px, s = px @ across, uv @ across
+    # Above the run (along the image's up), within its extent; the run is straight but need not be
+    # level in the image, so the height is measured above its fitted line, not above its middle.
+    a, b = np.polyfit(s_px, px @ up, 1) if np.ptp(s_px) > 0 else (0.0, float(np.mean(px @ up)))
+    h = uv @ up - (a * s + b)
+    sel = (s >= s_px.min()) & (s <= s_px.max()) & (h > 0) & (h <= band_px)
+    if sel.sum() < options.ground_min_points:
+        return None
+    s, d, p = s[sel], depth[sel], pts[sel]
+    # Front-most in each strip along the run: a wall hidden behind the seen one projects there too.
+    strips = np.floor((s - s.min()) / options.ground_strip_px).astype(int)
+    nearest = np.full(strips.max() + 1, np.inf)
+    np.minimum.at(nearest, strips, d)
+    front = d <= nearest[strips] * (1.0 + options.ground_depth_tolerance)
+    if front.sum() < options.ground_min_points:
+        return None
+    plane = _vertical_plane(p[front, :2], options)
+    if plane is None:
+        return None
+    n, rho = plane
+    o, ray = pixel_rays(view.intrinsics, view.pose, px)
+    den = ray[:, :2] @ n
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (rho - o[:, :2] @ n) / den
+    ok = np.isfinite(t) & (t > 0)
+    if ok.sum() < options.ground_min_pixels:
+        return None
+    return float(np.median(o[ok, 2] + t[ok] * ray[ok, 2]))
+
+
+def _vertical_plane(xy: np.ndarray, options: OrientOptions) -> tuple[np.ndarray, float] | None:
+    """Plan line (unit normal n, offset rho: n . xy = rho) through points (m, 2), total least squares
+    with the points farther than ``ground_outlier_mads`` scaled MADs set aside, twice."""
+    keep = np.ones(len(xy), bool)
+    n, rho = None, 0.0
+    for _ in range(3):
+        if keep.sum() < options.ground_min_points:
+            return None
+        mean = xy[keep].mean(axis=0)
+        c = xy[keep] - mean
+        evals, evecs = np.linalg.eigh(c.T @ c)
+        if evals[1] <= 0:
+            return None
+        n = evecs[:, 0]
+        rho = float(n @ mean)
+        r = np.abs(xy @ n - rho)
+        mad = MAD_TO_SIGMA * float(np.median(r[keep]))
+        if mad <= 0:
+            break
+        keep = r <= options.ground_outlier_mads * mad
+    return n, rho
+
+
+__all__ = ["Ground", "ground_from_masks", "view_feet"]

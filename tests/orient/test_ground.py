@@ -1,0 +1,87 @@
+"""z = 0 without floor points: where the masks show the walls' foot (orient/ground.py).
+
+A hand-made scene: two walls of a building on flat ground at z = 0, seen from a ring of cameras
+(masks ray-cast, wall or background), with wall points that, as SfM's often do, stop 0.4 m above
+the ground.
+"""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from image2bim.geometry.camera import Intrinsics, Pose, View, pixel_rays
+from image2bim.labels import BACKGROUND, WALL
+from image2bim.options import OrientOptions
+from image2bim.orient.ground import ground_from_masks
+
+K = Intrinsics(300.0, 300.0, 160.0, 120.0, 320, 240)
+#: Wall rectangles in plan: (start, end), each 6 m tall from z = 0.
+WALLS = [((0.0, 0.0), (10.0, 0.0)), ((10.0, 0.0), (10.0, 8.0)), ((10.0, 8.0), (0.0, 8.0)), ((0.0, 8.0), (0.0, 0.0))]
+HEIGHT = 6.0
+
+
+def _render(view: View, bushes=()) -> np.ndarray:
+    """Label mask: the first wall each pixel's ray meets, else background; ``bushes`` (x, y, top)
+    are background posts 1 m wide in front of the walls, hiding their foot."""
+    v, u = np.mgrid[0:K.height, 0:K.width]
+    px = np.stack([u.ravel() + 0.5, v.ravel() + 0.5], axis=1)
+    o, d = pixel_rays(K, view.pose, px)
+    best = np.full(len(px), np.inf)
+    label = np.full(len(px), BACKGROUND, np.uint8)
+    for (a, b), kind, top in [(w, WALL, HEIGHT) for w in WALLS] + [
+            (((x - 0.5, y), (x + 0.5, y)), BACKGROUND, t) for x, y, t in bushes]:
+        a, b = np.array(a), np.array(b)
+        e = b - a
+        n = np.array([-e[1], e[0]]) / np.linalg.norm(e)
+        den = d[:, :2] @ n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((a - o[:, :2]) @ n) / den
+        hit = o + t[:, None] * d
+        s = (hit[:, :2] - a) @ e / (e @ e)
+        ok = np.isfinite(t) & (t > 0) & (s >= 0) & (s <= 1) & (hit[:, 2] >= 0) & (hit[:, 2] <= top) & (t < best)
+        best[ok], label[ok] = t[ok], kind
+    return label.reshape(K.height, K.width)
+
+
+def _scene(bushes=()):
+    views, masks = [], {}
+    for i, ang in enumerate(np.linspace(0, 2 * np.pi, 12, endpoint=False)):
+        eye = (5.0 + 16.0 * np.cos(ang), 4.0 + 16.0 * np.sin(ang), 7.0)
+        v = View(f"v{i}", K, Pose.look_at(eye, (5.0, 4.0, 2.0)))
+        views.append(v)
+        masks[v.name] = _render(v, bushes)
+    rng = np.random.default_rng(0)
+    pts = []
+    for a, b in WALLS:
+        a, b = np.array(a), np.array(b)
+        s = rng.uniform(0, 1, 1500)
+        z = rng.uniform(0.4, HEIGHT, 1500)  # SfM found nothing on the lowest 0.4 m
+        xy = a + s[:, None] * (b - a) + rng.normal(0, 0.005, (1500, 2))
+        pts.append(np.column_stack([xy, z]))
+    return SimpleNamespace(views=views, mask=masks.get), np.concatenate(pts)
+
+
+def test_the_ground_is_where_the_masks_show_the_walls_foot_not_the_lowest_wall_point():
+    masks, walls = _scene()
+    ground = ground_from_masks(masks, walls, OrientOptions())
+    assert walls[:, 2].min() > 0.39
+    assert ground is not None and ground.views >= 10
+    assert ground.z == pytest.approx(0.0, abs=0.01)
+    assert 0.0 <= ground.se < 0.01
+
+
+def test_bushes_in_front_of_the_walls_do_not_lift_the_ground():
+    # Background posts 1.2 m tall before every wall: their tops meet the wall 1.2 m up in many views.
+    bushes = [(3.0, -1.0, 1.2), (7.0, -1.0, 1.2), (3.0, 9.0, 1.2), (7.0, 9.0, 1.2)]
+    masks, walls = _scene(bushes)
+    ground = ground_from_masks(masks, walls, OrientOptions())
+    assert ground is not None
+    assert ground.z == pytest.approx(0.0, abs=0.01)
+
+
+def test_no_ground_without_enough_views_showing_the_foot():
+    masks, walls = _scene()
+    few = SimpleNamespace(views=masks.views[:2], mask=masks.mask)
+    assert ground_from_masks(few, walls, OrientOptions()) is None
+    assert ground_from_masks(masks, walls, OrientOptions(ground_min_views=13)) is None
