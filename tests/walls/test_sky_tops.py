@@ -59,3 +59,26 @@ def test_a_top_from_a_ceiling_too_few_views_or_the_option_off_stays():
     assert sky_tops([_wall()], views, two, WallOptions()) == [_wall()]
     assert sky_tops([_wall()], views, two, replace(WallOptions(), sky_min_views=2))[0].height_from == "sky"
     assert sky_tops([_wall()], views, heads, replace(WallOptions(), sky_tops=False)) == [_wall()]
+
+
+def _thick_edge(view, thickness=0.3):
+    """The edge a view sees against the background on a wall ``thickness`` thick: from above, the far
+    side of its top surface; from below, the face's own top edge."""
+    xs = np.linspace(-4.5, 4.5, 200)
+    far = view.pose.center[2] > TOP
+    pts = np.column_stack([xs, np.full_like(xs, thickness if far else 0.0), np.full_like(xs, TOP)])
+    px, depth = project(pts, view.intrinsics, view.pose)
+    return np.round(px[depth > 0] * 4.0) / 4.0
+
+
+def test_the_views_looking_up_at_the_edge_decide_since_a_view_from_above_sees_the_far_side_of_the_top():
+    low = [(-3, -12, 1.6), (0, -15, 1.6), (3, -20, 1.6)]
+    high = [(-4, -14, 9.0), (-1, -15, 9.0), (2, -16, 9.0), (4, -18, 9.0)]
+    views = [View(f"v{i}", K, Pose.look_at(c, (0.0, 0.0, 4.0))) for i, c in enumerate(low + high)]
+    heads = {vi: {"sky": [_thick_edge(v)]} for vi, v in enumerate(views)}
+    (w,) = sky_tops([_wall()], views, heads, WallOptions())
+    assert abs(w.base_z + w.height - TOP) < 0.01
+    # Drones alone: their edge is used (it beats the points), 0.3 m x tan(11 degrees) too high.
+    drones = {vi: h for vi, h in heads.items() if vi >= len(low)}
+    (w,) = sky_tops([_wall()], views, drones, WallOptions())
+    assert w.height_from == "sky" and 0.04 < w.base_z + w.height - TOP < 0.08

@@ -259,6 +259,11 @@ def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOpt
     face plane at its top edge; a view gives the median height of its hits on the face (its pose error
     moves them alike), the edge is the median over the views. A wall is only raised: a lower edge is
     an occluder in front of the wall (a tree, a sign), and the wall's points prove it reaches higher.
+
+    Only the views that look up at the edge are used when ``sky_min_views`` of them see it: a view
+    from above sees the wall's top surface too, so its edge against the background is the top's far
+    side, and its ray meets the face plane higher than the top by the wall's thickness times the
+    tangent of its downward angle (1-2 cm too high on the synthetic house with its 0.3 m walls).
     """
     if not options.sky_tops:
         return walls
@@ -270,10 +275,14 @@ def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOpt
         face = Face(n, float(n @ np.array(w.start, float)), 0.0, 0.0, 0.0, [])
         face.lo, face.hi = sorted(float(np.array(p, float) @ face.u) for p in (w.start, w.end))
         faces.append(face)
-    hits = face_hits(faces, views, {vi: h.get("sky", []) for vi, h in heads.items()}, 0.0)
+    sky = {vi: h.get("sky", []) for vi, h in heads.items()}
+    rising = {vi: [p[pixel_rays(views[vi].intrinsics, views[vi].pose, p)[1][:, 2] > 0] for p in parts]
+              for vi, parts in sky.items()}
     out = list(walls)
-    for i, fh in zip(todo, hits):
-        per_view = [float(np.median(z)) for _, z in fh if len(z) >= options.boundary_min_pixels]
+    for i, up, every in zip(todo, face_hits(faces, views, rising, 0.0), face_hits(faces, views, sky, 0.0)):
+        per_view = [float(np.median(z)) for _, z in up if len(z) >= options.boundary_min_pixels]
+        if len(per_view) < options.sky_min_views:
+            per_view = [float(np.median(z)) for _, z in every if len(z) >= options.boundary_min_pixels]
         if len(per_view) < options.sky_min_views:
             continue
         edge, w = float(np.median(per_view)), walls[i]
