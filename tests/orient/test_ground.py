@@ -13,7 +13,7 @@ import pytest
 from image2bim.geometry.camera import Intrinsics, Pose, View, pixel_rays
 from image2bim.labels import BACKGROUND, WALL
 from image2bim.options import OrientOptions
-from image2bim.orient.ground import ground_from_masks
+from image2bim.orient.ground import ground_from_masks, level_of
 
 K = Intrinsics(300.0, 300.0, 160.0, 120.0, 320, 240)
 #: Wall rectangles in plan: (start, end), each 6 m tall from z = 0.
@@ -85,3 +85,33 @@ def test_no_ground_without_enough_views_showing_the_foot():
     few = SimpleNamespace(views=masks.views[:2], mask=masks.mask)
     assert ground_from_masks(few, walls, OrientOptions()) is None
     assert ground_from_masks(masks, walls, OrientOptions(ground_min_views=13)) is None
+
+
+def _perimeter_feet(slope, n=400, seed=0):
+    """Foot points around a 10 x 8 m footprint on the plane z = slope . xy, 1 mm noise, 5 % of them
+    a bush's top 0.6 m up."""
+    rng = np.random.default_rng(seed)
+    t = rng.uniform(0, 36.0, n)
+    xy = np.where(t[:, None] < 10, np.column_stack([t, 0 * t]),
+                  np.where(t[:, None] < 18, np.column_stack([10 + 0 * t, t - 10]),
+                           np.where(t[:, None] < 28, np.column_stack([28 - t, 8 + 0 * t]),
+                                    np.column_stack([0 * t, 36 - t]))))
+    z = xy @ np.asarray(slope) + rng.normal(0, 0.001, n)
+    z[rng.choice(n, n // 20, replace=False)] += 0.6
+    return np.column_stack([xy, z])
+
+
+def test_the_frame_is_levelled_on_the_plane_the_walls_feet_stand_on():
+    slope = (0.002, -0.001)  # 0.13 degrees: what walls alone left on the palette facade
+    n = level_of(_perimeter_feet(slope), OrientOptions())
+    expected = np.array([-slope[0], -slope[1], 1.0]) / np.linalg.norm([-slope[0], -slope[1], 1.0])
+    assert np.degrees(np.arccos(min(1.0, float(n @ expected)))) < 0.005
+
+
+def test_feet_along_one_facade_level_it_only_along_the_facade():
+    feet = _perimeter_feet((0.002, -0.001))
+    line = feet[np.abs(feet[:, 1]) < 1e-9]  # the y = 0 wall's feet only
+    n = level_of(line, OrientOptions())
+    assert n[0] == pytest.approx(-0.002, abs=1e-4)
+    assert n[1] == 0.0  # across the facade the feet say nothing: left to the walls
+    assert level_of(line[:5], OrientOptions()) is None

@@ -108,6 +108,14 @@ class OrientOptions:
     """Points farther from the fitted plane than this many scaled MADs are set aside."""
     ground_low_percentile: float = 25.0
     """The views' lowest feet: this percentile of them is the ground's first guess, percent."""
+    ground_points_per_run: int = 10
+    """Foot points kept per run (evenly along it) for the ground's slope."""
+    level_from_ground: bool = True
+    """Without floor points, level the frame on the plane the walls' feet stand on (``ground.level_of``:
+    flat ground is a floor), where they span the plan; else up is the walls' alone (not in the paper)."""
+    level_min_span_ratio: float = 0.2
+    """The feet fix the slope along a plan direction only where they span at least this share of their
+    widest spread (one facade's feet are a line: the slope across it is left to the walls)."""
     ground_band_fraction: float = 0.03
     """A view's feet within this share of the walls' height (p2..p98) of that guess are on the
     ground; higher ones are occluders in front of the wall or walls standing on a roof."""

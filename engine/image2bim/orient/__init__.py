@@ -14,7 +14,9 @@ How the frame is found:
   of ``mean(n n^T)_wall - mean(n n^T)_floor``), refined by dropping normals that disagree with it.
   When the walls alone leave up undetermined (one facade, no floor), and for the sign, the cameras
   decide: photos are mostly upright, so the cameras' image-up axes (-y in OpenCV's camera frame)
-  point roughly up. Without usable walls or floor, the cameras alone give up.
+  point roughly up. Without usable walls or floor, the cameras alone give up. Without floor points,
+  up is then levelled on the plane the walls' feet stand on in the masks (``ground.py``), along the
+  plan directions those feet span.
 * **Plan axes** follow the dominant wall direction: horizontal wall-normal angles folded modulo
   90 degrees, the histogram's peak refined by a circular mean. Walls then run along x and y.
 * **Origin:** z = 0 at the floor (median floor height; without floor points where the masks show
@@ -66,7 +68,7 @@ from .cues import ScaleCue, fuse
 from .door_masks import MaskViews
 from .doors import door_cue
 from .geo import gps_cue, metric_poses_cue
-from .ground import ground_from_masks
+from .ground import ground_from_masks, level_of
 from .markers import marker_cue
 
 STAGE = "orient"
@@ -123,19 +125,25 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     up = estimate_up(wall_n, flat_n, cameras_up, options)
     up = orient_up_sign(up, cameras_up, floor_pts, ceiling_pts, wall_pts)
 
-    tilt = rotation_to_z(up)
-    yaw = dominant_wall_angle(wall_n @ tilt.T, options)
-    c, s = math.cos(-yaw), math.sin(-yaw)
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
+    rot = _frame(up, wall_n, options)
 
     progress.update(0.6, message="origin")
     pts_r = pts @ rot.T
     origin = origin_of(pts_r, cloud.labels, options)
     masks = MaskViews(ws, views, rot) if views and ws.masks.is_dir() else None
-    ground = None
+    ground, levelled = None, None
     if options.ground_from_masks and masks is not None and len(floor_pts) < options.min_surface_points:
         progress.update(0.65, message="ground")
         ground = ground_from_masks(masks, pts_r[cloud.labels == WALL], options)
+        normal = level_of(ground.feet, options) if ground is not None and options.level_from_ground else None
+        if normal is not None:  # level on the ground the walls stand on, then read their feet again
+            levelled = math.degrees(math.acos(min(1.0, float(normal[2]))))
+            up = rot.T @ normal
+            rot = _frame(up, wall_n, options)
+            pts_r = pts @ rot.T
+            origin = origin_of(pts_r, cloud.labels, options)
+            masks = MaskViews(ws, views, rot)
+            ground = ground_from_masks(masks, pts_r[cloud.labels == WALL], options)
     lowest_walls = float(origin[2])
     if ground is not None:
         origin[2] = ground.z
@@ -169,10 +177,19 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     counts = {"wall_normals": int(len(wall_n)), "floor_ceiling_normals": int(len(flat_n)),
               "views": len(views), "doors": len(door_heights), "scale_method": method,
               "cues": [c.name for c in cues if c.used], "ground": _ground_counts(ground, lowest_walls, factor,
-                                                                               len(floor_pts), options)}
+                                                                               len(floor_pts), options),
+              "levelled_on_ground_deg": None if levelled is None else round(levelled, 5)}
     record_stage(ws, STAGE, stamp, [ws.alignment_json], time.perf_counter() - t0, counts)
     progress.update(1.0, message=f"scale {method}")
     return OrientResult(alignment, skipped=False, counts=counts)
+
+
+def _frame(up: np.ndarray, wall_n: np.ndarray, options: OrientOptions) -> np.ndarray:
+    """(3, 3) rotation from the sfm frame to one with ``up`` as +z and the walls along x and y."""
+    tilt = rotation_to_z(up)
+    yaw = dominant_wall_angle(wall_n @ tilt.T, options)
+    c, s = math.cos(-yaw), math.sin(-yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
 
 
 def _ground_counts(ground, lowest_walls: float, factor: float, n_floor: int, options: OrientOptions) -> dict:

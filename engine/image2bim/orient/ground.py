@@ -50,6 +50,9 @@ class Ground(NamedTuple):
     """Views whose feet were used."""
     runs: int
     """Straight runs of contacts behind them."""
+    feet: np.ndarray
+    """(m, 3) the foot points of the runs used (up to ``ground_points_per_run`` each): where the
+    ground meets the walls, for ``level_of``."""
 
 
 def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOptions) -> Ground | None:
@@ -61,15 +64,16 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
     if len(walls) > options.max_normal_points:  # a fixed sample bounds the time, as for the normals
         walls = walls[np.random.default_rng(options.seed).choice(len(walls), options.max_normal_points,
                                                                  replace=False)]
-    feet = []  # per view: (median foot, number of runs)
+    feet, points = [], []  # per view: its runs' median feet, and their foot points
     for view in masks.views:
         mask = masks.mask(view.name)
         k = view.intrinsics
         if mask is None or mask.shape != (k.height, k.width):
             continue
-        zs = view_feet(mask, view, walls, options)
-        if zs:
-            feet.append(zs)
+        hits = view_feet(mask, view, walls, options)
+        if hits:
+            feet.append([float(np.median(h[:, 2])) for h in hits])
+            points.append(hits)
     lows = [float(np.min(z)) for z in feet]
     if len(lows) < options.ground_min_views:
         return None
@@ -79,18 +83,55 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
     band = options.ground_band_fraction * float(hi - lo)
     low = float(np.percentile(lows, options.ground_low_percentile))
     near = np.array([float(np.median([v for v in z if abs(v - low) <= band] or [np.nan])) for z in feet])
+    used = [h for z, hits in zip(feet, points) for v, h in zip(z, hits) if abs(v - low) <= band]
     near = near[np.isfinite(near)]
     if len(near) < options.ground_min_views:
         return None
     z = float(np.median(near))
     spread = MAD_TO_SIGMA * float(np.median(np.abs(near - z)))
+    per_run = options.ground_points_per_run
+    sample = np.concatenate([h[np.linspace(0, len(h) - 1, min(per_run, len(h))).astype(int)] for h in used])
     return Ground(z, MEDIAN_SE_FACTOR * spread / math.sqrt(len(near)), int(len(near)),
-                  int(sum(len(f) for f in feet)))
+                  int(sum(len(f) for f in feet)), sample)
 
 
-def view_feet(mask: np.ndarray, view: View, walls: np.ndarray, options: OrientOptions) -> list[float]:
-    """One view's feet: for each straight run of wall-over-background (or floor) contacts, the median
-    height where its rays meet the vertical plane of the wall points just above it."""
+def level_of(feet: np.ndarray, options: OrientOptions) -> np.ndarray | None:
+    """The ground's slope under the walls: unit normal (3,) of the plane through the foot points,
+    rotated frame; None when they span too little of the plan.
+
+    Flat ground under a building is what a floor is inside: the plane its feet stand on. Walls alone
+    set up less well (0.12-0.15 degrees off on the synthetic facade with palette masks, against
+    0.01-0.04 with a floor class), and over a 30 m facade 0.1 degree tilts the roof line by 5 cm.
+    The plane ``z = c + g . xy`` is fitted by least squares with the points farther than
+    ``ground_outlier_mads`` scaled MADs set aside, twice; along a plan direction the feet barely span
+    (one facade: a line) the slope stays 0, so the walls decide it.
+    """
+    if len(feet) < options.ground_min_pixels:
+        return None
+    xy, z = feet[:, :2] - feet[:, :2].mean(axis=0), feet[:, 2]
+    evals, evecs = np.linalg.eigh(xy.T @ xy / len(xy))
+    extent = np.sqrt(np.maximum(evals, 0.0))
+    if extent[1] <= 0:
+        return None
+    # Only the directions the feet span: the other slope is unknown, not zero, and left to the walls.
+    axes = evecs[:, extent >= options.level_min_span_ratio * extent[1]]
+    a = np.column_stack([np.ones(len(z)), xy @ axes])
+    keep = np.ones(len(z), bool)
+    for _ in range(3):
+        coef, *_ = np.linalg.lstsq(a[keep], z[keep], rcond=None)
+        r = np.abs(z - a @ coef)
+        mad = MAD_TO_SIGMA * float(np.median(r[keep]))
+        if mad <= 0:
+            break
+        keep = r <= options.ground_outlier_mads * mad
+    g = axes @ coef[1:]
+    n = np.array([-g[0], -g[1], 1.0])
+    return n / np.linalg.norm(n)
+
+
+def view_feet(mask: np.ndarray, view: View, walls: np.ndarray, options: OrientOptions) -> list[np.ndarray]:
+    """One view's feet: for each straight run of wall-over-background (or floor) contacts, the points
+    (k, 3) where its rays meet the vertical plane of the wall points just above it."""
     uv, depth = project(walls, view.intrinsics, view.pose)
     k = view.intrinsics
     seen = (depth > 0) & (uv[:, 0] >= 0) & (uv[:, 1] >= 0) & (uv[:, 0] < k.width) & (uv[:, 1] < k.height)
@@ -104,15 +145,16 @@ def view_feet(mask: np.ndarray, view: View, walls: np.ndarray, options: OrientOp
             if len(idx) < options.ground_min_pixels:
                 continue
             px = pixels[idx]
-            z = _foot(view, px, uv, depth, pts, band_px, image_up(view, px.mean(axis=0, keepdims=True))[0], options)
-            if z is not None:
-                out.append(z)
+            hits = _foot(view, px, uv, depth, pts, band_px, image_up(view, px.mean(axis=0, keepdims=True))[0],
+                         options)
+            if hits is not None:
+                out.append(hits)
     return out
 
 
 def _foot(view: View, px: np.ndarray, uv: np.ndarray, depth: np.ndarray, pts: np.ndarray, band_px: float,
-          up: np.ndarray, options: OrientOptions) -> float | None:
-    """The median height where the rays of one run of contacts ``px`` meet its wall's vertical plane."""
+          up: np.ndarray, options: OrientOptions) -> np.ndarray | None:
+    """The points (k, 3) where the rays of one run of contacts ``px`` meet its wall's vertical plane."""
     across = np.array([-up[1], up[0]])
     s_px, s = px @ across, uv @ across
     # Above the run (along the image's up), within its extent; the run is straight but need not be
@@ -141,7 +183,7 @@ def _foot(view: View, px: np.ndarray, uv: np.ndarray, depth: np.ndarray, pts: np
     ok = np.isfinite(t) & (t > 0)
     if ok.sum() < options.ground_min_pixels:
         return None
-    return float(np.median(o[ok, 2] + t[ok] * ray[ok, 2]))
+    return o[ok] + t[ok, None] * ray[ok]
 
 
 def _vertical_plane(xy: np.ndarray, options: OrientOptions) -> tuple[np.ndarray, float] | None:
@@ -167,4 +209,4 @@ def _vertical_plane(xy: np.ndarray, options: OrientOptions) -> tuple[np.ndarray,
     return n, rho
 
 
-__all__ = ["Ground", "ground_from_masks", "view_feet"]
+__all__ = ["Ground", "ground_from_masks", "level_of", "view_feet"]
