@@ -82,3 +82,13 @@ def test_the_views_looking_up_at_the_edge_decide_since_a_view_from_above_sees_th
     drones = {vi: h for vi, h in heads.items() if vi >= len(low)}
     (w,) = sky_tops([_wall()], views, drones, WallOptions())
     assert w.height_from == "sky" and 0.04 < w.base_z + w.height - TOP < 0.08
+
+
+def test_points_above_an_edge_that_many_views_agree_on_are_mislabelled_and_the_wall_is_lowered():
+    many = [View(f"v{i}", K, Pose.look_at((x, -15.0, 1.6), (0.0, 0.0, 4.0))) for i, x in enumerate(range(-6, 6))]
+    heads = {vi: {"sky": [_edge(v)]} for vi, v in enumerate(many)}
+    (w,) = sky_tops([_wall(top=6.05)], many, heads, WallOptions())
+    assert w.height_from == "sky" and abs(w.base_z + w.height - TOP) < 0.01
+    # Seen in fewer views than sky_lower_min_views, a lower edge may be a tree: the points stand.
+    few = {vi: h for vi, h in heads.items() if vi < 9}
+    assert sky_tops([_wall(top=6.05)], many, few, WallOptions()) == [_wall(top=6.05)]

@@ -313,6 +313,9 @@ class WallOptions:
     wall's head, so their highest one falls 1-7 cm short, and by a different amount in every run."""
     sky_min_views: int = 3
     """... when that edge is seen in at least this many views, each with ``boundary_min_pixels`` contacts."""
+    sky_lower_min_views: int = 10
+    """A wall whose points reach above that edge is lowered to it only when at least this many views
+    see it (in fewer, a lower edge may be a tree or a sign in front of the wall)."""
     camera_height_m: float = 1.5
     """Without floor points, the floor lies this far below the cameras' median height, metres (a
     hand-held capture)."""

@@ -257,8 +257,10 @@ def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOpt
 
     The rays to a view's wall pixels that have background above them ("sky" contacts) meet the wall's
     face plane at its top edge; a view gives the median height of its hits on the face (its pose error
-    moves them alike), the edge is the median over the views. A wall is only raised: a lower edge is
-    an occluder in front of the wall (a tree, a sign), and the wall's points prove it reaches higher.
+    moves them alike), the edge is the median over the views. A wall is raised to it; it is lowered to
+    it only when ``sky_lower_min_views`` views see the edge: in a few views a lower edge is an
+    occluder in front of the wall (a tree, a sign), but a wall's points above the edge that many
+    views agree on are mislabelled (3-6 cm above the true top on the synthetic facade and house).
 
     Only the views that look up at the edge are used when ``sky_min_views`` of them see it: a view
     from above sees the wall's top surface too, so its edge against the background is the top's far
@@ -286,6 +288,6 @@ def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOpt
         if len(per_view) < options.sky_min_views:
             continue
         edge, w = float(np.median(per_view)), walls[i]
-        if edge > w.base_z + w.height:
+        if edge > w.base_z + w.height or (len(per_view) >= options.sky_lower_min_views and edge > w.base_z):
             out[i] = replace(w, height=edge - w.base_z, height_from="sky")
     return out
