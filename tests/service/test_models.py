@@ -31,6 +31,9 @@ def test_a_request_maps_to_the_same_options_as_the_command_line():
     assert run_options(JobOptions(mask_walls=False)) == cli_options("--no-mask-walls")
     assert run_options(JobOptions(sam_size="small")) == cli_options("--sam-size", "small")
     assert cli_options("--no-mask-walls").walls.boundaries is False and cli_options().walls.boundaries is True
+    assert run_options(JobOptions(sloping_ground=True)) == cli_options("--sloping-ground")
+    assert cli_options("--sloping-ground").orient.level_from_ground is False
+    assert cli_options().orient.level_from_ground is True
     opts = run_options(JobOptions(scale=0.5))
     assert opts.orient.scale == 0.5 and opts.orient.door_height_m is None
 

@@ -63,6 +63,9 @@ def add_run_arguments(p) -> None:
     p.add_argument("--no-mask-walls", action="store_true",
                    help="measure walls from the labelled points alone, not also from where the masks' walls "
                         "meet the floor and the ceiling (WallOptions.boundaries)")
+    p.add_argument("--sloping-ground", action="store_true",
+                   help="the ground under the walls slopes: without floor points, take up from the walls "
+                        "alone, not from the plane the walls' feet stand on (OrientOptions.level_from_ground)")
     p.add_argument("--cloud", metavar="FILE",
                    help="a point cloud used instead of the cloud stage. With IMAGES: a labelled PLY (e.g. "
                         "from ns-export pointcloud). Alone: a scan or export as E57, LAS, LAZ, PLY, PCD or "
@@ -113,7 +116,8 @@ def options_from_args(args):
         ceiling_height=args.ceiling_height, marker_size=args.marker_size, marker_dict=args.marker_dict,
         metric_poses=args.metric_poses, known_lengths=args.known_length, known_distances=args.known_distance,
         gps=False if args.no_gps else None, units=getattr(args, "units", None),
-        mask_walls=False if getattr(args, "no_mask_walls", False) else None)
+        mask_walls=False if getattr(args, "no_mask_walls", False) else None,
+        sloping_ground=True if getattr(args, "sloping_ground", False) else None)
     return capture_flags(opts, args)
 
 

@@ -136,7 +136,7 @@ class RunOptions:
                     marker_size: float | None = None, marker_dict: str | None = None,
                     metric_poses: str | None = None, known_lengths=(), known_distances=(),
                     gps: bool | None = None, units: str | None = None,
-                    mask_walls: bool | None = None) -> "RunOptions":
+                    mask_walls: bool | None = None, sloping_ground: bool | None = None) -> "RunOptions":
         """The options of one run from plain values (``image2bim run``'s flags, the service's job).
 
         None leaves the preset's value. Every value is checked here, before any work: a bad one is
@@ -175,6 +175,8 @@ class RunOptions:
             orient = replace(orient, marker_dictionary=marker_dict)
         if gps is not None:
             orient = replace(orient, use_gps=bool(gps))
+        if sloping_ground:  # the walls' feet are not level: up from the walls alone (ground.level_of)
+            orient = replace(orient, level_from_ground=False)
         walls = opts.walls if mask_walls is None else replace(opts.walls, boundaries=bool(mask_walls))
         if seed is not None:
             poses, orient, walls = replace(poses, seed=seed), replace(orient, seed=seed), replace(walls, seed=seed)

@@ -46,6 +46,8 @@ class JobOptions(BaseModel):
     onnx_provider: Optional[Literal["auto", "cpu", "cuda"]] = None
     mask_walls: Optional[bool] = Field(None, description="false: walls from the labelled points alone, not also "
                                        "from where the masks' walls meet the floor and the ceiling")
+    sloping_ground: Optional[bool] = Field(None, description="true: the ground under the walls slopes; without "
+                                           "floor points, up from the walls alone, not from the walls' feet")
     wall_confidence: Optional[float] = Field(None, ge=0, le=1, description="detector threshold for walls")
     opening_confidence: Optional[float] = Field(None, ge=0, le=1, description="detector threshold for openings")
 
@@ -110,7 +112,7 @@ def run_options(options: JobOptions):
     return RunOptions.from_values(
         preset=o.preset, labels=o.labels, camera=o.camera, scale=o.scale, door_height=o.door_height,
         openings=o.openings, backend=o.backend, video_frames=o.video_frames, seed=o.seed, threads=o.threads,
-        mask_walls=o.mask_walls,
+        mask_walls=o.mask_walls, sloping_ground=o.sloping_ground,
         segment={"detector": o.detector, "sam_encoder": o.sam_encoder, "sam_decoder": o.sam_decoder,
                  "models_config": o.models_config, "sam_size": o.sam_size, "provider": o.onnx_provider,
                  "wall_confidence": o.wall_confidence, "opening_confidence": o.opening_confidence})
