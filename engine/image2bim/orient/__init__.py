@@ -142,7 +142,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
             rot = _frame(up, wall_n, options)
             pts_r = pts @ rot.T
             origin = origin_of(pts_r, cloud.labels, options)
-            masks = MaskViews(ws, views, rot)
+            masks = masks.rotated(views, rot)
             ground = ground_from_masks(masks, pts_r[cloud.labels == WALL], options)
     lowest_walls = float(origin[2])
     if ground is not None:

@@ -16,9 +16,7 @@ import numpy as np
 from ..labels import CEILING, FLOOR
 from ..options import OrientOptions
 from .cues import ScaleCue
-from .doors import MEDIAN_SE_FACTOR
-
-MAD_TO_SIGMA = 1.4826
+from .doors import MAD_TO_SIGMA, MEDIAN_SE_FACTOR
 
 
 def level(z: np.ndarray, iterations: int = 20) -> tuple[float, float, int]:

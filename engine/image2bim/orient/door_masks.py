@@ -18,10 +18,7 @@ from ..geometry.camera import Pose, View, project
 from ..labels import DOOR
 from ..options import OrientOptions
 from ..workspace import Workspace
-from .doors import MEDIAN_SE_FACTOR, DoorFrame
-
-MAD_TO_SIGMA = 1.4826
-"""A normal sample's standard deviation is this times its median absolute deviation."""
+from .doors import MAD_TO_SIGMA, MEDIAN_SE_FACTOR, DoorFrame
 
 
 class Edges(NamedTuple):
@@ -40,10 +37,14 @@ class Edges(NamedTuple):
 class MaskViews:
     """The label masks with the poses re-expressed in the rotated sfm frame (z up, sfm units)."""
 
-    def __init__(self, ws: Workspace, views: list[View], rot: np.ndarray):
+    def __init__(self, ws: Workspace, views: list[View], rot: np.ndarray, _cache: dict | None = None):
         self.ws = ws
         self.views = [View(v.name, v.intrinsics, Pose(v.pose.R @ rot.T, v.pose.t)) for v in views]
-        self._cache: dict = {}
+        self._cache: dict = {} if _cache is None else _cache
+
+    def rotated(self, views: list[View], rot: np.ndarray) -> "MaskViews":
+        """The same masks (read once) with ``views`` (sfm frame) re-expressed in another rotation."""
+        return MaskViews(self.ws, views, rot, self._cache)
 
     def mask(self, name: str) -> np.ndarray | None:
         if name not in self._cache:

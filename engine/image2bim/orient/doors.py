@@ -24,6 +24,8 @@ if TYPE_CHECKING:  # door_masks imports this module
 
 MEDIAN_SE_FACTOR = 1.2533
 """The standard error of the median of n normal samples is about this (sqrt(pi / 2)) times sigma / sqrt(n)."""
+MAD_TO_SIGMA = 1.4826
+"""A normal sample's standard deviation is this times its median absolute deviation."""
 
 
 @dataclass(frozen=True)

@@ -35,9 +35,7 @@ from ..geometry.contacts import contact_pixels, image_up, runs
 from ..labels import BACKGROUND, FLOOR, WALL
 from ..options import OrientOptions
 from .door_masks import MaskViews
-from .doors import MEDIAN_SE_FACTOR
-
-MAD_TO_SIGMA = 1.4826
+from .doors import MAD_TO_SIGMA, MEDIAN_SE_FACTOR
 
 
 class Ground(NamedTuple):
@@ -64,7 +62,7 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
     if len(walls) > options.max_normal_points:  # a fixed sample bounds the time, as for the normals
         walls = walls[np.random.default_rng(options.seed).choice(len(walls), options.max_normal_points,
                                                                  replace=False)]
-    feet, points = [], []  # per view: its runs' median feet, and their foot points
+    points = []  # per view: its runs' foot points
     for view in masks.views:
         mask = masks.mask(view.name)
         k = view.intrinsics
@@ -72,8 +70,8 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
             continue
         hits = view_feet(mask, view, walls, options)
         if hits:
-            feet.append([float(np.median(h[:, 2])) for h in hits])
             points.append(hits)
+    feet = [[float(np.median(h[:, 2])) for h in hits] for hits in points]  # per view: its runs' feet
     lows = [float(np.min(z)) for z in feet]
     if len(lows) < options.ground_min_views:
         return None

@@ -277,14 +277,14 @@ def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOpt
         face = Face(n, float(n @ np.array(w.start, float)), 0.0, 0.0, 0.0, [])
         face.lo, face.hi = sorted(float(np.array(p, float) @ face.u) for p in (w.start, w.end))
         faces.append(face)
-    sky = {vi: h.get("sky", []) for vi, h in heads.items()}
-    rising = {vi: [p[pixel_rays(views[vi].intrinsics, views[vi].pose, p)[1][:, 2] > 0] for p in parts]
-              for vi, parts in sky.items()}
+    hits = face_hits(faces, views, {vi: h.get("sky", []) for vi, h in heads.items()}, 0.0)
     out = list(walls)
-    for i, up, every in zip(todo, face_hits(faces, views, rising, 0.0), face_hits(faces, views, sky, 0.0)):
+    for i, fh in zip(todo, hits):
+        # A ray goes up exactly when it meets the face above its camera.
+        up = [(vi, z[z > views[vi].pose.center[2]]) for vi, z in fh]
         per_view = [float(np.median(z)) for _, z in up if len(z) >= options.boundary_min_pixels]
         if len(per_view) < options.sky_min_views:
-            per_view = [float(np.median(z)) for _, z in every if len(z) >= options.boundary_min_pixels]
+            per_view = [float(np.median(z)) for _, z in fh if len(z) >= options.boundary_min_pixels]
         if len(per_view) < options.sky_min_views:
             continue
         edge, w = float(np.median(per_view)), walls[i]
