@@ -91,11 +91,9 @@ def _perimeter_feet(slope, n=400, seed=0):
     """Foot points around a 10 x 8 m footprint on the plane z = slope . xy, 1 mm noise, 5 % of them
     a bush's top 0.6 m up."""
     rng = np.random.default_rng(seed)
-    t = rng.uniform(0, 36.0, n)
-    xy = np.where(t[:, None] < 10, np.column_stack([t, 0 * t]),
-                  np.where(t[:, None] < 18, np.column_stack([10 + 0 * t, t - 10]),
-                           np.where(t[:, None] < 28, np.column_stack([28 - t, 8 + 0 * t]),
-                                    np.column_stack([0 * t, 36 - t]))))
+    t = rng.uniform(0, 36.0, n)  # metres along the perimeter from (0, 0), counter-clockwise
+    along, cx, cy = [0, 10, 18, 28, 36], [0, 10, 10, 0, 0], [0, 0, 8, 8, 0]
+    xy = np.column_stack([np.interp(t, along, cx), np.interp(t, along, cy)])
     z = xy @ np.asarray(slope) + rng.normal(0, 0.001, n)
     z[rng.choice(n, n // 20, replace=False)] += 0.6
     return np.column_stack([xy, z])

@@ -113,6 +113,8 @@ class OrientOptions:
     level_from_ground: bool = True
     """Without floor points, level the frame on the plane the walls' feet stand on (``ground.level_of``:
     flat ground is a floor), where they span the plan; else up is the walls' alone (not in the paper)."""
+    level_min_points: int = 20
+    """Fewer foot points than this: no slope from them."""
     level_min_span_ratio: float = 0.2
     """The feet fix the slope along a plan direction only where they span at least this share of their
     widest spread (one facade's feet are a line: the slope across it is left to the walls)."""

@@ -47,7 +47,7 @@ class Ground(NamedTuple):
     views: int
     """Views whose feet were used."""
     runs: int
-    """Straight runs of contacts behind them."""
+    """Straight runs of contacts measured in all the views (near the ground or not)."""
     feet: np.ndarray
     """(m, 3) the foot points of the runs used (up to ``ground_points_per_run`` each): where the
     ground meets the walls, for ``level_of``."""
@@ -104,7 +104,7 @@ def level_of(feet: np.ndarray, options: OrientOptions) -> np.ndarray | None:
     ``ground_outlier_mads`` scaled MADs set aside, twice; along a plan direction the feet barely span
     (one facade: a line) the slope stays 0, so the walls decide it.
     """
-    if len(feet) < options.ground_min_pixels:
+    if len(feet) < options.level_min_points:
         return None
     xy, z = feet[:, :2] - feet[:, :2].mean(axis=0), feet[:, 2]
     evals, evecs = np.linalg.eigh(xy.T @ xy / len(xy))
