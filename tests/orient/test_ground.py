@@ -68,7 +68,9 @@ def test_the_ground_is_where_the_masks_show_the_walls_foot_not_the_lowest_wall_p
     assert walls[:, 2].min() > 0.39
     assert ground is not None and ground.views >= 10
     assert ground.z == pytest.approx(0.0, abs=0.01)
-    assert 0.0 <= ground.se < 0.01
+    # Its error is half a pixel's height at the feet (about 5 cm a pixel 15 m off with f = 300 px),
+    # an edge every mask may draw alike; the views' spread is far below that.
+    assert 0.02 < ground.se < 0.04 and abs(ground.z) < ground.se
 
 
 def test_bushes_in_front_of_the_walls_do_not_lift_the_ground():
@@ -87,29 +89,45 @@ def test_no_ground_without_enough_views_showing_the_foot():
     assert ground_from_masks(masks, walls, OrientOptions(ground_min_views=13)) is None
 
 
-def _perimeter_feet(slope, n=400, seed=0):
+def _perimeter_feet(slope, n=400, seed=0, view_offset_m=0.0):
     """Foot points around a 10 x 8 m footprint on the plane z = slope . xy, 1 mm noise, 5 % of them
-    a bush's top 0.6 m up."""
+    a bush's top 0.6 m up; and the view each was read in: four views on each wall, each with its own
+    offset (its mask's edge grown or shrunk as a whole), ``view_offset_m`` standard deviation."""
     rng = np.random.default_rng(seed)
     t = rng.uniform(0, 36.0, n)  # metres along the perimeter from (0, 0), counter-clockwise
     along, cx, cy = [0, 10, 18, 28, 36], [0, 10, 10, 0, 0], [0, 0, 8, 8, 0]
     xy = np.column_stack([np.interp(t, along, cx), np.interp(t, along, cy)])
-    z = xy @ np.asarray(slope) + rng.normal(0, 0.001, n)
+    views = 4 * np.clip(np.searchsorted(along, t, side="right") - 1, 0, 3) + rng.integers(0, 4, n)
+    z = xy @ np.asarray(slope) + rng.normal(0, 0.001, n) + rng.normal(0, view_offset_m, 16)[views]
     z[rng.choice(n, n // 20, replace=False)] += 0.6
-    return np.column_stack([xy, z])
+    return np.column_stack([xy, z]), views
+
+
+def _angle_deg(n, slope):
+    expected = np.array([-slope[0], -slope[1], 1.0]) / np.linalg.norm([-slope[0], -slope[1], 1.0])
+    return np.degrees(np.arccos(min(1.0, float(n @ expected))))
 
 
 def test_the_frame_is_levelled_on_the_plane_the_walls_feet_stand_on():
     slope = (0.002, -0.001)  # 0.13 degrees: what walls alone left on the palette facade
-    n = level_of(_perimeter_feet(slope), OrientOptions())
-    expected = np.array([-slope[0], -slope[1], 1.0]) / np.linalg.norm([-slope[0], -slope[1], 1.0])
-    assert np.degrees(np.arccos(min(1.0, float(n @ expected)))) < 0.005
+    n = level_of(*_perimeter_feet(slope), OrientOptions())
+    assert _angle_deg(n, slope) < 0.005
+
+
+def test_each_views_own_offset_does_not_tilt_the_ground():
+    # Noisy masks shift a view's whole foot by a few pixels: 2 cm per view here, each view on one wall.
+    slope = (0.002, -0.001)
+    feet, views = _perimeter_feet(slope, view_offset_m=0.02)
+    assert _angle_deg(level_of(feet, views, OrientOptions()), slope) < 0.01
+    # Fitted through all the views as one, the offsets of the views on opposite walls tilt it.
+    assert _angle_deg(level_of(feet, np.zeros(len(feet), int), OrientOptions()), slope) > 0.03
 
 
 def test_feet_along_one_facade_level_it_only_along_the_facade():
-    feet = _perimeter_feet((0.002, -0.001))
-    line = feet[np.abs(feet[:, 1]) < 1e-9]  # the y = 0 wall's feet only
-    n = level_of(line, OrientOptions())
+    feet, views = _perimeter_feet((0.002, -0.001))
+    on_line = np.abs(feet[:, 1]) < 1e-9  # the y = 0 wall's feet only
+    line, line_views = feet[on_line], views[on_line]
+    n = level_of(line, line_views, OrientOptions())
     assert n[0] == pytest.approx(-0.002, abs=1e-4)
     assert n[1] == 0.0  # across the facade the feet say nothing: left to the walls
-    assert level_of(line[:5], OrientOptions()) is None
+    assert level_of(line[:5], line_views[:5], OrientOptions()) is None

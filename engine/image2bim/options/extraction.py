@@ -108,6 +108,9 @@ class OrientOptions:
     """Points farther from the fitted plane than this many scaled MADs are set aside."""
     ground_low_percentile: float = 25.0
     """The views' lowest feet: this percentile of them is the ground's first guess, percent."""
+    ground_mask_bias_px: float = 0.5
+    """A mask's edge may sit this far off in every view alike, pixels (as ``door_mask_bias_px``): the
+    ground's error is at least this of a pixel's height at the feet."""
     ground_points_per_run: int = 10
     """Foot points kept per run (evenly along it) for the ground's slope."""
     level_from_ground: bool = True

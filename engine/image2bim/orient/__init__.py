@@ -135,7 +135,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     if options.ground_from_masks and masks is not None and len(floor_pts) < options.min_surface_points:
         progress.update(0.65, message="ground")
         ground = ground_from_masks(masks, pts_r[cloud.labels == WALL], options)
-        normal = level_of(ground.feet, options) if ground is not None and options.level_from_ground else None
+        normal = level_of(ground.feet, ground.feet_views, options) if ground is not None and options.level_from_ground else None
         if normal is not None:  # level on the ground the walls stand on, then read their feet again
             levelled = math.degrees(math.acos(min(1.0, float(normal[2]))))
             up = rot.T @ normal

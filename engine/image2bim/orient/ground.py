@@ -43,7 +43,8 @@ class Ground(NamedTuple):
 
     z: float
     se: float
-    """Standard error of ``z`` from the spread between views."""
+    """Standard error of ``z``: the spread between views, and ``ground_mask_bias_px`` of a pixel's height
+    at the feet for an edge every mask draws a little off (a systematic error no number of views removes)."""
     views: int
     """Views whose feet were used."""
     runs: int
@@ -51,6 +52,8 @@ class Ground(NamedTuple):
     feet: np.ndarray
     """(m, 3) the foot points of the runs used (up to ``ground_points_per_run`` each): where the
     ground meets the walls, for ``level_of``."""
+    feet_views: np.ndarray
+    """(m,) the view each foot point was read in (its index among the views that showed feet)."""
 
 
 def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOptions) -> Ground | None:
@@ -62,7 +65,7 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
     if len(walls) > options.max_normal_points:  # a fixed sample bounds the time, as for the normals
         walls = walls[np.random.default_rng(options.seed).choice(len(walls), options.max_normal_points,
                                                                  replace=False)]
-    points = []  # per view: its runs' foot points
+    points, shown = [], []  # per view showing feet: its runs' foot points, and the view
     for view in masks.views:
         mask = masks.mask(view.name)
         k = view.intrinsics
@@ -71,6 +74,7 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
         hits = view_feet(mask, view, walls, options)
         if hits:
             points.append(hits)
+            shown.append(view)
     feet = [[float(np.median(h[:, 2])) for h in hits] for hits in points]  # per view: its runs' feet
     lows = [float(np.min(z)) for z in feet]
     if len(lows) < options.ground_min_views:
@@ -81,50 +85,80 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
     band = options.ground_band_fraction * float(hi - lo)
     low = float(np.percentile(lows, options.ground_low_percentile))
     near = np.array([float(np.median([v for v in z if abs(v - low) <= band] or [np.nan])) for z in feet])
-    used = [h for z, hits in zip(feet, points) for v, h in zip(z, hits) if abs(v - low) <= band]
+    used = [(vi, h) for vi, (z, hits) in enumerate(zip(feet, points)) for v, h in zip(z, hits)
+            if abs(v - low) <= band]
     near = near[np.isfinite(near)]
     if len(near) < options.ground_min_views:
         return None
     z = float(np.median(near))
     spread = MAD_TO_SIGMA * float(np.median(np.abs(near - z)))
+    pixel = float(np.median([np.median(_pixel_height(h, shown[vi])) for vi, h in used]))
+    se = math.hypot(MEDIAN_SE_FACTOR * spread / math.sqrt(len(near)), options.ground_mask_bias_px * pixel)
     per_run = options.ground_points_per_run
-    sample = np.concatenate([h[np.linspace(0, len(h) - 1, min(per_run, len(h))).astype(int)] for h in used])
-    return Ground(z, MEDIAN_SE_FACTOR * spread / math.sqrt(len(near)), int(len(near)),
-                  int(sum(len(f) for f in feet)), sample)
+    picks = [(vi, h[np.linspace(0, len(h) - 1, min(per_run, len(h))).astype(int)]) for vi, h in used]
+    return Ground(z, se, int(len(near)), int(sum(len(f) for f in feet)), np.concatenate([h for _, h in picks]),
+                  np.concatenate([np.full(len(h), vi) for vi, h in picks]))
 
 
-def level_of(feet: np.ndarray, options: OrientOptions) -> np.ndarray | None:
+def _pixel_height(hits: np.ndarray, view: View) -> np.ndarray:
+    """(k,) how far up a vertical wall one pixel reaches at each foot point (k, 3) seen in ``view``: a
+    ray at range t and elevation e moves by 1/f radians a pixel, its foot by t / (f cos e)."""
+    d = hits - view.pose.center
+    t = np.linalg.norm(d, axis=1)
+    horizontal = np.maximum(np.linalg.norm(d[:, :2], axis=1), 1e-12)
+    f = 0.5 * (view.intrinsics.fx + view.intrinsics.fy)
+    return t * t / (f * horizontal)
+
+
+def level_of(feet: np.ndarray, feet_views: np.ndarray, options: OrientOptions) -> np.ndarray | None:
     """The ground's slope under the walls: unit normal (3,) of the plane through the foot points,
     rotated frame; None when they span too little of the plan.
 
     Flat ground under a building is what a floor is inside: the plane its feet stand on. Walls alone
     set up less well (0.12-0.15 degrees off on the synthetic facade with palette masks, against
     0.01-0.04 with a floor class), and over a 30 m facade 0.1 degree tilts the roof line by 5 cm.
-    The plane ``z = c + g . xy`` is fitted by least squares with the points farther than
-    ``ground_outlier_mads`` scaled MADs set aside, twice; along a plan direction the feet barely span
-    (one facade: a line) the slope stays 0, so the walls decide it.
+    Each view's mask draws its wall's edge a few pixels off as a whole (grown or shrunk), so each
+    view's feet share an offset of their own, and views that see different walls would tilt a plane
+    fitted through all of them. The slope is fitted within the views instead: each view's feet less
+    their mean over the points kept (views with fewer than 3 feet set aside), ``z' = g . xy'`` by
+    least squares with the points
+    farther than ``ground_outlier_mads`` scaled MADs set aside, twice. Along a plan direction the
+    feet barely span (one facade: a line) the slope stays 0, so the walls decide it.
     """
-    if len(feet) < options.level_min_points:
+    _, own, counts = np.unique(feet_views, return_inverse=True, return_counts=True)
+    mine = counts[own] >= 3
+    xy, z, own = feet[mine, :2], feet[mine, 2], np.unique(own[mine], return_inverse=True)[1]
+    if len(z) < options.level_min_points:
         return None
-    xy, z = feet[:, :2] - feet[:, :2].mean(axis=0), feet[:, 2]
-    evals, evecs = np.linalg.eigh(xy.T @ xy / len(xy))
+    spread = xy - _view_means(xy, own, np.ones(len(z), bool))[own]
+    evals, evecs = np.linalg.eigh(spread.T @ spread / len(z))
     extent = np.sqrt(np.maximum(evals, 0.0))
     if extent[1] <= 0:
         return None
     # Only the directions the feet span: the other slope is unknown, not zero, and left to the walls.
     axes = evecs[:, extent >= options.level_min_span_ratio * extent[1]]
-    a = np.column_stack([np.ones(len(z)), xy @ axes])
+    a = xy @ axes
     keep = np.ones(len(z), bool)
     for _ in range(3):
-        coef, *_ = np.linalg.lstsq(a[keep], z[keep], rcond=None)
-        r = np.abs(z - a @ coef)
+        # Each view's intercept and the one slope, on the points kept: their means within the views.
+        ac, zc = a - _view_means(a, own, keep)[own], z - _view_means(z[:, None], own, keep)[own, 0]
+        coef, *_ = np.linalg.lstsq(ac[keep], zc[keep], rcond=None)
+        r = np.abs(zc - ac @ coef)
         mad = MAD_TO_SIGMA * float(np.median(r[keep]))
         if mad <= 0:
             break
         keep = r <= options.ground_outlier_mads * mad
-    g = axes @ coef[1:]
+    g = axes @ coef
     n = np.array([-g[0], -g[1], 1.0])
     return n / np.linalg.norm(n)
+
+
+def _view_means(values: np.ndarray, own: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """(views, k) the mean of ``values`` (n, k) over the kept points of each view (0 where none is kept)."""
+    sums = np.zeros((own.max() + 1, values.shape[1]))
+    np.add.at(sums, own[keep], values[keep])
+    n = np.bincount(own[keep], minlength=own.max() + 1)[:, None]
+    return np.divide(sums, n, out=np.zeros_like(sums), where=n > 0)
 
 
 def view_feet(mask: np.ndarray, view: View, walls: np.ndarray, options: OrientOptions) -> list[np.ndarray]:
