@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from image2bim.geometry.planes import (PlaneSearch, consensus_planes, local_planes, ransac_plane, refine_line,
-                                       sequential_planes)
+from image2bim.geometry.planes import (PlaneSearch, consensus_planes, face_thickness, local_planes, ransac_plane,
+                                       refine_line, sequential_planes)
 
 SEARCH = PlaneSearch(ransac_distance=0.3, face_distance=0.05, iterations=1000, max_planes=200, min_points=100,
                      max_normal_z=0.2, neighbours=20, seed=0, runs=5, consensus=0.5, same_angle_deg=2.0,
@@ -136,3 +136,33 @@ def test_floor_points_labelled_wall_are_set_aside_not_made_walls():
     assert flat[-3000:].mean() > 0.95
     planes, _ = consensus_planes(pts, SEARCH)
     assert len(planes) == 4
+
+
+@pytest.mark.parametrize("sigma", [0.01, 0.05, 0.1])
+def test_face_thickness_measures_the_points_spread_off_their_faces(sigma):
+    """The median RMS distance of 20 neighbours to their plane: 0.8 to 1 sigma of the depth noise
+    (the local fit absorbs a little of it); a floor's patches do not count."""
+    rng = np.random.default_rng(3)
+    floor = np.column_stack([rng.uniform(0, 6, 3000), rng.uniform(0, 4, 3000), rng.normal(0.0, 0.3, 3000)])
+    pts = np.concatenate([wall_points(rng, ROOM, noise=sigma), floor])
+    thickness = face_thickness(pts, 20, 0.2)
+    assert 0.75 * sigma < thickness < 1.0 * sigma
+    assert face_thickness(pts, 20, 0.2) == thickness
+    assert face_thickness(pts[:10], 20, 0.2) == 0.0
+
+
+def test_a_noisy_cloud_in_a_band_of_its_measured_thickness_gives_one_plane_a_face_and_the_same_for_every_seed():
+    """Real photos give SfM points about 10 cm off their face. A 5 cm band cuts each face into parallel
+    slabs, and which slabs most runs keep changes with the seed; a band of twice the measured
+    thickness finds the room's four walls, the same with either seed."""
+    from dataclasses import replace
+
+    pts = wall_points(np.random.default_rng(3), ROOM, noise=0.1)
+    thin = [lines(consensus_planes(pts, replace(SEARCH, seed=seed))[0]) for seed in (0, 1)]
+    assert all(len(found) > 4 for found in thin) and thin[0] != thin[1]
+    band = 2.0 * face_thickness(pts, 20, 0.2)
+    assert 0.15 < band < 0.2
+    wide = [lines(consensus_planes(pts, replace(SEARCH, face_distance=band, seed=seed))[0]) for seed in (0, 1)]
+    assert wide[0] == wide[1] and len(wide[0]) == 4
+    for (angle, rho), (true_angle, true_rho) in zip(wide[0], [(0.0, 0.0), (0.0, 6.0), (90.0, 0.0), (90.0, 4.0)]):
+        assert angle == pytest.approx(true_angle, abs=1.5) and rho == pytest.approx(true_rho, abs=0.06)

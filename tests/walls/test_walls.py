@@ -97,11 +97,24 @@ def test_walls_reach_the_floor_and_ceiling_their_points_stop_short_of(tmp_path):
         assert w.base_z > 0.15 and w.base_z + w.height < 2.45
 
 
-def test_a_noisy_cloud_gives_duplicate_planes_that_merge(tmp_path):
-    # With 5 cm noise the points beyond a face's 5 cm band form more planes on the same walls; the
-    # runs' planes merge into one per face.
+def test_a_noisy_cloud_widens_the_face_band_to_its_measured_thickness(tmp_path):
+    # With 5 cm noise the face band becomes about twice the measured thickness, and each run finds
+    # each face once.
     sc = box_room(seed=21, noise=0.05)
     ws, res = _run(sc, tmp_path)
+    assert 0.035 < res.counts["face_thickness_m"] < 0.05
+    assert res.counts["face_band_m"] == pytest.approx(2.0 * res.counts["face_thickness_m"], abs=2e-4)
+    assert res.counts["planes_found"] == res.counts["ransac_runs"] * 4
+    assert res.counts["planes"] == 4 and len(res.walls) == 4
+    _check_faces(res.walls, _true_in_estimate(sc, ws), offset_m=0.02, angle_deg=1.0, corner_m=0.05)
+
+
+def test_a_noisy_cloud_in_the_fixed_band_gives_duplicate_planes_that_merge(tmp_path):
+    # face_band_sigmas=0 keeps the 5 cm band: the points beyond it form more planes on the same
+    # walls, and the runs' planes merge into one per face.
+    sc = box_room(seed=21, noise=0.05)
+    ws, res = _run(sc, tmp_path, WallOptions(face_band_sigmas=0.0))
+    assert res.counts["face_band_m"] == 0.05
     assert res.counts["planes_found"] > res.counts["ransac_runs"] * 4
     assert res.counts["planes"] == 4 and len(res.walls) == 4
     _check_faces(res.walls, _true_in_estimate(sc, ws), offset_m=0.02, angle_deg=1.0, corner_m=0.05)

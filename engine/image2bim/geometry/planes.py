@@ -109,6 +109,7 @@ class LocalPlanes:
         self._tree = None
         self.normals = np.zeros((len(points), 3))
         self.centres = np.zeros((len(points), 3))
+        self.residual_ms = np.zeros(len(points))  # mean square distance of the neighbours to the local plane
         self._known = np.zeros(len(points), bool)
 
     def at(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -130,9 +131,36 @@ class LocalPlanes:
         nb = self.points[nbi.reshape(len(todo), self.k)]
         centres = nb.mean(axis=1)
         d = nb - centres[:, None, :]
-        _, vecs = np.linalg.eigh(np.einsum("mki,mkj->mij", d, d))
+        vals, vecs = np.linalg.eigh(np.einsum("mki,mkj->mij", d, d))
         self.normals[todo], self.centres[todo] = vecs[:, :, 0], centres
+        self.residual_ms[todo] = np.maximum(vals[:, 0], 0.0) / self.k
         self._known[todo] = True
+
+
+#: ``face_thickness`` measures at most this many points, evenly spaced through the cloud (a median:
+#: its sampling error at this size is about 2 %, and the stride does not depend on any seed).
+THICKNESS_POINTS = 4096
+
+
+def face_thickness(points: np.ndarray, neighbours: int, max_normal_z: float,
+                   local: LocalPlanes | None = None) -> float:
+    """How thick the cloud's vertical faces are: the median over points whose local plane is within
+    ``max_normal_z`` of vertical of the RMS distance of their ``neighbours`` nearest points to that
+    plane, in the points' units (0.0 with fewer than ``neighbours`` points or no vertical patch).
+
+    It measures the points' depth noise plus any relief smaller than a patch, i.e. the band a face's
+    points spread over: about 1-2 cm on a rendered scene's sparse SfM cloud, 10 cm on real photos.
+    """
+    n = len(points)
+    if n < max(3, neighbours):
+        return 0.0
+    idx = np.unique(np.linspace(0, n - 1, min(n, THICKNESS_POINTS)).astype(np.int64))
+    local = local if local is not None else LocalPlanes(points, neighbours)
+    normals, _ = local.at(idx)
+    vertical = np.abs(normals[:, 2]) <= max_normal_z
+    if not vertical.any():
+        return 0.0
+    return float(np.median(np.sqrt(local.residual_ms[idx][vertical])))
 
 
 def ransac_plane(points: np.ndarray, distance: float, iterations: int, rng: np.random.Generator,
@@ -255,11 +283,12 @@ def sequential_planes(points: np.ndarray, search: PlaneSearch, run: int = 0, pro
     return faces, flat
 
 
-def consensus_planes(points: np.ndarray, search: PlaneSearch, progress=None) -> tuple[list[Plane], dict]:
+def consensus_planes(points: np.ndarray, search: PlaneSearch, progress=None,
+                     local: LocalPlanes | None = None) -> tuple[list[Plane], dict]:
     """The vertical planes of (n, 3) ``points`` that most RANSAC runs agree on, each with the points
     it claims (see the module docstring), ordered by their support, most first; and the counts
     ``{"runs", "found", "distinct", "agreed"}`` (faces found over all runs, distinct among them,
-    found by enough runs).
+    found by enough runs). ``local``: the points' ``LocalPlanes`` when already built.
     """
     runs = search.runs
 
@@ -269,7 +298,7 @@ def consensus_planes(points: np.ndarray, search: PlaneSearch, progress=None) -> 
         return lambda f, text: progress((k + f) / runs, f"run {k + 1}/{runs}: {text}")
 
     found, flat_votes = [], np.zeros(len(points), int)
-    local = LocalPlanes(points, search.neighbours)
+    local = local if local is not None else LocalPlanes(points, search.neighbours)
     for k in range(runs):
         faces, flat = sequential_planes(points, search, k, run_progress(k), local)
         found += [(n, rho, k) for n, rho in faces]

@@ -212,7 +212,15 @@ class WallOptions:
     face_distance_m: float = 0.05
     """A wall's points are those within this of its refitted vertical face, metres (not in the paper:
     its 0.3 m band is far too coarse for a face measured to 1 cm and eats the ends of the walls
-    across each corner; 0.05 m is several times the noise of a sparse SfM cloud)."""
+    across each corner; 0.05 m is several times the noise of a rendered scene's sparse SfM cloud).
+    A noisier cloud widens it: see ``face_band_sigmas``."""
+    face_band_sigmas: float = 2.0
+    """The face band is at least this many times the cloud's measured face thickness (the median RMS
+    distance of ``ransac_neighbors`` nearest wall points to their own plane, ``geometry.planes.
+    face_thickness``), not only ``face_distance_m``. Real photos of a facade give SfM points about
+    10 cm off their face: a 5 cm band cut each face into two or three parallel slabs, and which of
+    them most RANSAC runs kept changed with the seed (another wall set on the Sceaux photos). A
+    rendered scene's 1-2 cm keeps the 5 cm band. 0: ``face_distance_m`` alone."""
     max_gap_m: float = 1.0
     """Points of one plane separated along it by a gap wider than this are separate walls, metres
     (wider than a sparse cloud's textureless patches; doors and windows leave wall above them)."""

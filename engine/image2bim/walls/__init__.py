@@ -13,7 +13,9 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
    far too coarse for a face measured to a centimetre and may straddle two walls at a corner, so
    a second RANSAC at ``face_distance_m`` on its inliers picks the one face, which is refitted as
    a vertical plane by least squares on the points within ``face_distance_m``; only those belong
-   to the wall (so the ends of the walls across a corner are not eaten by the 0.3 m band).
+   to the wall (so the ends of the walls across a corner are not eaten by the 0.3 m band). That
+   band is at least ``face_band_sigmas`` times the points' measured face thickness, so a noisy
+   real cloud's face is one band and not two or three parallel slabs;
    ``ransac_runs`` such runs with their own seeds, each plane refined to a fixed point on all the
    points, merged, kept when most runs found it, and each point given to its nearest plane
    (``geometry/planes.py``): the walls do not hinge on which sample came first;
@@ -81,7 +83,7 @@ from ..progress import Progress
 from ..stages import fingerprint, is_fresh, record_stage
 from ..workspace import Workspace
 from .boundaries import view_pieces
-from .faces import clean, drop_shadows, find_faces, merge_duplicates, merge_relief, split
+from .faces import clean, drop_shadows, find_faces, merge_duplicates, merge_relief, split, with_face_band
 from .fuse import fuse_walls
 from .layout import pair_faces, remove_crossings, snap_directions
 from .lines import boundary_walls, sky_tops
@@ -118,7 +120,8 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
     views = load_world_views(ws) if ws.poses_json.exists() else []
     wall = cloud.subset(cloud.labels == WALL)
     floor, ceiling = cloud.points[cloud.labels == FLOOR], cloud.points[cloud.labels == CEILING]
-    walls, dropped, plane_counts, n_filtered = _point_walls(ws, wall, floor, ceiling, views, options, progress)
+    walls, dropped, plane_counts, n_filtered, options = _point_walls(ws, wall, floor, ceiling, views, options,
+                                                                     progress)
     line_counts, fusion, floor_lines = {}, [], []
     if options.boundaries and views and ws.masks.is_dir():
         progress.update(0.85, message="floor and ceiling lines")
@@ -151,6 +154,7 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
     write_walls(ws, walls, dropped, _fusion_ids(fusion, walls), floor_lines)
     counts = {"wall_points": int(len(wall)), "filtered_points": n_filtered, "ransac_runs": plane_counts["runs"],
               "planes_found": plane_counts["found"], "planes_distinct": plane_counts["distinct"],
+              "face_thickness_m": plane_counts["face_thickness_m"], "face_band_m": plane_counts["face_band_m"],
               "planes": plane_counts["faces"], "walls": len(walls), "paired": sum(w.thickness is not None for w in walls),
               "dropped": len(dropped), "boundaries": line_counts,
               "sources": {k: sum(k in w.sources for w in walls) for k in ("points", "floor_line", "ceiling_line")}}
@@ -161,16 +165,20 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
 
 def _point_walls(ws, wall, floor, ceiling, views, options, progress):
     """Steps 1-6 on the wall points: faces with normals toward the cameras (none when too few points),
-    the faces dropped, the plane counts and the filtered point count."""
-    empty = {"runs": 0, "found": 0, "distinct": 0}
+    the faces dropped, the plane counts, the filtered point count and the options with the face band
+    measured on these points (``with_face_band``), which every later step uses."""
+    empty = {"runs": 0, "found": 0, "distinct": 0, "face_thickness_m": None, "face_band_m": options.face_distance_m}
     if len(wall) < options.min_points:
         if not options.boundaries:
             raise StageError(STAGE, f"no wall found; {ws.cloud} has {len(wall)} wall-labelled points "
                              f"(need at least {options.min_points})")
-        return [], [], {**empty, "faces": 0}, 0
+        return [], [], {**empty, "faces": 0}, 0, options
     progress.update(0.02, message="filter")
     pts, conf = clean(wall.points, wall.confidence.astype(float), options)
-    faces, plane_counts = find_faces(pts, conf, options, progress)
+    options, local, thickness = with_face_band(pts, options)
+    faces, plane_counts = find_faces(pts, conf, options, progress, local)
+    plane_counts = {**plane_counts, "face_thickness_m": round(thickness, 4),
+                    "face_band_m": round(options.face_distance_m, 4)}
     pieces = [p for f in faces for p in split(f, options)]
     pieces = drop_shadows(merge_duplicates(pieces, options), options)
     pieces = merge_relief(pieces, views, wall.points, floor, ceiling, options)
@@ -187,7 +195,8 @@ def _point_walls(ws, wall, floor, ceiling, views, options, progress):
     if not walls and pieces and not options.boundaries:
         raise StageError(STAGE, f"no wall found; every vertical face in {ws.cloud} is lower than "
                          f"{options.min_wall_height_m} m")
-    return face_cameras(walls, views, wall.points), dropped, {**plane_counts, "faces": len(faces)}, int(len(pts))
+    return (face_cameras(walls, views, wall.points), dropped, {**plane_counts, "faces": len(faces)}, int(len(pts)),
+            options)
 
 
 def _floor_z(floor: np.ndarray, n_wall: int, views, options: WallOptions) -> float:

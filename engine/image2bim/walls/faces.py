@@ -1,6 +1,7 @@
 """The wall faces of a labelled cloud and their points (steps 1-4 of the walls stage).
 
-``clean`` filters the wall points (statistical outlier removal, voxels; open3d), ``find_faces``
+``clean`` filters the wall points (statistical outlier removal, voxels; open3d), ``with_face_band``
+widens the face band to the points' measured thickness, ``find_faces``
 asks ``geometry.planes.consensus_planes`` for the vertical planes most RANSAC runs agree on, and
 the rest works on ``Face`` objects: ``split`` at gaps along the line, ``merge_duplicates`` (the
 paper's 0.1 m / 5 degrees), ``drop_shadows`` (weak faces in a strong one's RANSAC band),
@@ -10,12 +11,12 @@ paper's 0.1 m / 5 degrees), ``drop_shadows`` (weak faces in a strong one's RANSA
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..geometry.camera import View
-from ..geometry.planes import PlaneSearch, consensus_planes, refine_line
+from ..geometry.planes import LocalPlanes, PlaneSearch, consensus_planes, face_thickness, refine_line
 from ..options import WallOptions
 from ..progress import Progress
 from .measure import to_levels, to_wall
@@ -56,15 +57,27 @@ def clean(points: np.ndarray, conf: np.ndarray, options: WallOptions) -> tuple[n
     return np.asarray(pcd.points).copy(), np.asarray(pcd.colors)[:, 0].copy()
 
 
-def find_faces(pts, conf, options: WallOptions, progress: Progress) -> tuple[list[Face], dict]:
+def with_face_band(pts: np.ndarray, options: WallOptions) -> tuple[WallOptions, LocalPlanes, float]:
+    """``options`` with ``face_distance_m`` widened to ``face_band_sigmas`` times the measured face
+    thickness of the (n, 3) wall points ``pts`` where that is wider; the points' ``LocalPlanes`` (for
+    the RANSAC runs) and the thickness (metres, world units)."""
+    local = LocalPlanes(pts, options.ransac_neighbors)
+    thickness = face_thickness(pts, options.ransac_neighbors, options.max_normal_z, local)
+    band = max(options.face_distance_m, options.face_band_sigmas * thickness)
+    return replace(options, face_distance_m=band), local, thickness
+
+
+def find_faces(pts, conf, options: WallOptions, progress: Progress,
+               local: LocalPlanes | None = None) -> tuple[list[Face], dict]:
     """The vertical faces most RANSAC runs agree on, each with the points nearest to it; and the
-    counts of ``consensus_planes``."""
+    counts of ``consensus_planes``. ``local``: the points' ``LocalPlanes`` when already built."""
     search = PlaneSearch(ransac_distance=options.ransac_distance_m, face_distance=options.face_distance_m,
                          iterations=options.ransac_iterations, max_planes=options.max_walls,
                          min_points=options.min_points, max_normal_z=options.max_normal_z,
                          neighbours=options.ransac_neighbors, seed=options.seed, runs=options.ransac_runs, consensus=options.consensus,
                          same_angle_deg=options.same_plane_angle_deg, same_offset=options.same_plane_offset_m)
-    planes, counts = consensus_planes(pts, search, lambda f, text: progress.update(0.05 + 0.8 * f, message=text))
+    planes, counts = consensus_planes(pts, search, lambda f, text: progress.update(0.05 + 0.8 * f, message=text),
+                                      local)
     return [Face(p.n, p.rho, pts[p.indices], conf[p.indices]) for p in planes], counts
 
 
