@@ -187,6 +187,60 @@ def test_lift_on_a_rendered_room_with_true_poses_is_within_2_cm(small_room, tmp_
             assert best["height"] == pytest.approx(true["height"], abs=0.03)
 
 
+def test_lift_sizes_on_a_rendered_room_with_true_poses_are_unbiased(small_room, tmp_path):
+    """Each view's edge is its outline's median over pixel-wide strips, not the outermost pixel
+    corner: with the extreme, every opening came out 1.4-1.9 cm too wide and too tall here (about
+    a pixel at 320 x 240), more on far walls."""
+    scene = small_room.out_dir
+    ws = Workspace(tmp_path).create()
+    shutil.copy(scene / "poses.json", ws.poses_json)
+    shutil.copytree(scene / "masks", ws.masks)
+    gt = json.loads((scene / "gt_bim.json").read_text())
+    write_json(ws.walls_json, {"walls": gt["walls"]})
+    write_json(ws.alignment_json, {"world_from_sfm": np.eye(4).tolist(), "up_sfm": [0, 0, 1],
+                                   "scale": {"method": "ground_truth", "factor": 1.0, "relative_uncertainty": 0}})
+    res = extract_openings(ws)
+    widths, heights = [], []
+    for kind in ("windows", "doors"):
+        for true in gt[kind]:
+            best = min((f for f in getattr(res, kind) if f["host_wall_id"] == true["host_wall_id"]),
+                       key=lambda f: np.linalg.norm(np.subtract(f["center"][:2], true["center"][:2])))
+            widths.append(best["width"] - true["width"])
+            heights.append(best["height"] - true["height"])
+    assert len(widths) == 5
+    assert max(map(abs, widths)) < 0.005 and max(map(abs, heights)) < 0.006
+    assert abs(np.mean(widths)) < 0.002 and abs(np.mean(heights)) < 0.003
+
+
+def test_outline_box_takes_each_edge_through_the_staircase_of_an_aslant_edge():
+    """A 1.0 x 2.0 m opening whose edges run aslant in the image: each row's last pixel square ends
+    up to half a pixel beyond or short of the true edge. The extreme is half a pixel out; the
+    median over strips is on the edge. A door's lowest strip gives its foot (the leaf is set back,
+    the jambs reach the face)."""
+    from image2bim.openings.lift import outline_box
+
+    px = 0.01  # one pixel's footprint on the wall, metres
+    rows = np.arange(0.0, 2.0, px) + px / 2  # z of each pixel row's centre
+    step = (np.arange(len(rows)) * 0.173) % 1.0 - 0.5  # each row's staircase offset, in pixels
+    cols = np.arange(0.0, 1.0, px) + px / 2
+    lo, hi = [], []
+    for z, e in zip(rows, step):  # the row's first and last pixel squares (left and right edge)
+        for left in (0.0 - e * px, 1.0 + e * px - px):
+            lo.append((left, z - px / 2))
+            hi.append((left + px, z + px / 2))
+    for u, e in zip(cols, step):  # the column's bottom and top pixel squares
+        for bottom in (0.0 - e * px, 2.0 + e * px - px):
+            lo.append((u - px / 2, bottom))
+            hi.append((u + px / 2, bottom + px))
+    lo, hi = np.array(lo), np.array(hi)
+    box = outline_box(lo, hi, np.array([px, px]))
+    assert box == pytest.approx([0.0, 1.0, 0.0, 2.0], abs=0.1 * px)
+    assert lo[:, 0].min() < -0.4 * px and hi[:, 0].max() > 1.0 + 0.4 * px  # the extremes
+    door = outline_box(np.vstack([lo, [[0.0, -0.03]]]), np.vstack([hi, [[px, -0.03 + px]]]), np.array([px, px]),
+                       lowest_bottom=True)
+    assert door[2] == pytest.approx(-0.03) and door[3] == pytest.approx(2.0, abs=0.1 * px)
+
+
 def test_first_wall_hit_is_occlusion_aware():
     """A ray meets the nearest face in front of the camera whose extent it hits, never one behind."""
     from image2bim.openings.wall_face import WallFace, first_wall_hit
@@ -249,7 +303,8 @@ def test_lift_drops_a_false_blob_seen_by_too_few_of_the_views_that_show_its_plac
 
 def test_a_rectangle_joining_two_windows_does_not_found_a_group_that_swallows_them():
     """One view's mask bled over the wall between two windows: its rectangle is whole and the
-    largest, but agrees with no other view, so the views that agree found the two groups."""
+    largest, but agrees with no other view, so the views that agree found the two groups; it
+    overlaps both, so it measures neither and stays alone (dropped later: one view)."""
     from image2bim.openings.grouping import group_rects
     from image2bim.openings.lift import Rect
 
@@ -260,7 +315,10 @@ def test_a_rectangle_joining_two_windows_does_not_found_a_group_that_swallows_th
     right = [rect(v, [3.6, 4.8 - 0.01 * v, 0.9, 2.1], 8000) for v in range(4)]
     merged = rect(4, [1.0, 4.8, 0.9, 2.1], 25000)
     groups = group_rects(left + [merged] + right, min_overlap=0.5, margin=0.1)
-    assert len(groups) == 2
-    founders = sorted(g[0].box[0] for g in groups)
-    assert founders[0] == pytest.approx(1.0, abs=0.05) and founders[1] == pytest.approx(3.6)
-    assert sorted(len(g) for g in groups) == [4, 5]  # the merged view joins one of them only
+    windows = sorted((g for g in groups if g[0] is not merged), key=lambda g: g[0].box[0])
+    assert len(groups) == 3 and [merged] in groups
+    assert windows[0][0].box[0] == pytest.approx(1.0, abs=0.05) and windows[1][0].box[0] == pytest.approx(3.6)
+    assert [sorted(r.view for r in g) for g in windows] == [[0, 1, 2, 3], [0, 1, 2, 3]]
+    # Whichever window founds its group first, the merged view joins neither.
+    again = group_rects(right + [merged] + left, min_overlap=0.5, margin=0.1)
+    assert sorted(len(g) for g in again) == [1, 4, 4]

@@ -17,9 +17,9 @@
   of it), so an opening seen past a nearer wall is not put on it. Each
   component becomes a rectangle in wall coordinates (u along the wall from ``start``, z). Rectangles
   of one class on one wall that overlap are one opening; it needs ``min_views`` views, and each of
-  its four edges is the median over the views that saw that edge. A component cut by the image
-  border is a partial view: its edges along the cut are not measured and are left out of the
-  medians (the view still counts as support). Confidence is the share of the views that should
+  its four edges is the robust mean (Tukey's biweight) over the views that saw that edge. A
+  component cut by the image border is a partial view: its edges along the cut are not measured
+  and are left out of the means (the view still counts as support). Confidence is the share of the views that should
   have seen the opening (its centre projects into the image, unoccluded) that did. Masks say
   nothing about the recess, so when ``ws.cloud`` exists the depth is measured from the labelled
   points of the opening's class inside its rectangle (``lift_depth_from_cloud``).

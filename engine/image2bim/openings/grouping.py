@@ -37,7 +37,9 @@ def group_rects(rects: list[Rect], min_overlap: float, margin: float) -> list[li
 
     Agreement is the number of other rectangles that match this one (intersection over union at
     least ``min_overlap``): a component where an imperfect mask joined two openings, or a false
-    blob grew one, is the largest but matches few, so it must not found a group and swallow both.
+    blob grew one, is the largest but matches few, so it must not found a group and swallow both;
+    and one that overlaps two founders joins neither (a group of its own, dropped unless enough views
+    see the same).
     """
     boxes = np.array([r.box for r in rects]) if rects else np.zeros((0, 4))
     agree = agreement(boxes, min_overlap)
@@ -45,10 +47,13 @@ def group_rects(rects: list[Rect], min_overlap: float, margin: float) -> list[li
     order = sorted(rects, key=lambda r: (-int(r.valid.sum()), -rank[id(r)], -r.area_px))
     groups: list[list[Rect]] = []
     for r in order:
-        scores = [overlap(r.box, g[0].box, margin) for g in groups]
-        if scores and max(scores) >= min_overlap:
-            groups[int(np.argmax(scores))].append(r)
+        joins = [i for i, g in enumerate(groups) if overlap(r.box, g[0].box, margin) >= min_overlap]
+        if len(joins) == 1:
+            groups[joins[0]].append(r)
         else:
+            # Overlapping two openings' founders, it is both of them merged by the mask (a blob over two
+            # windows): it measures neither. Joining the first, as it did, made the edges of whichever
+            # opening came first in the order change with another seed (3 cm on a noisy facade).
             groups.append([r])
     return groups
 

@@ -17,6 +17,7 @@ from ..artifacts.alignment import load_world_cloud, load_world_views
 from ..artifacts.masks import read_mask
 from ..errors import StageError
 from ..geometry.camera import Intrinsics, pixel_rays
+from ..geometry.robust import biweight_location
 from .boxes import KINDS, box_entry, recess_depth, rounded
 from .grouping import by_wall_and_kind, group_rects
 from .wall_face import WallFace, first_wall_hits, views_expecting
@@ -25,6 +26,8 @@ STAGE = "openings"
 #: A rectangle side is split in this many pieces; an edge is measured when non-border boundary
 #: pixels lie on at least half of them.
 _EDGE_BINS = 8
+#: ``outline_box`` cuts a side into at most this many strips (a pixel's footprint each, fewer on a huge one).
+_MAX_STRIPS = 4096
 
 
 @dataclass
@@ -115,8 +118,11 @@ def _rectangles(ws, walls, views, options, progress) -> tuple[list[Rect], list[i
 def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> tuple[dict | None, dict | None]:
     """One group of rectangles on wall ``wi`` as an opening, or None and why it is dropped.
 
-    Each edge is the median of the views that measured it (a partial view's cut edge is left out;
-    an edge no view measured is the envelope of the partial views, a lower bound). The confidence
+    Each edge is the biweight location (``geometry.robust``) of the views that measured it: one
+    view more or fewer, or a blob of an imperfect mask that joined the group, barely moves it, where
+    a median moved by the gap between two views' edges (2 cm between two seeds' runs of a facade
+    with noisy masks). A partial view's cut edge is left out; an edge no view measured is the
+    envelope of the partial views, a lower bound. The confidence
     is the share of the views showing its place (``seen_views``, unoccluded) that saw it; its depth
     comes from the labelled cloud's points of its class inside it, when there are enough.
     """
@@ -127,7 +133,7 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
     for e in range(4):
         vals = [r.box[e] for r in group if r.valid[e]]
         if vals:
-            box[e] = float(np.median(vals))
+            box[e] = biweight_location(vals)
             measured += 1
         else:  # no view saw this edge: the partial views' envelope is a lower bound
             box[e] = min(r.box[e] for r in group) if e in (0, 2) else max(r.box[e] for r in group)
@@ -184,14 +190,15 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
     uz_all = np.full((len(corners), 2), np.nan)
     uz_all[good] = wall.to_wall(o[good] + d[good] * t[good, None])[:, :2]
     uz, border = uz_all[good], corner_border[good]
-    box = np.array([uz[:, 0].min(), uz[:, 0].max(), uz[:, 1].min(), uz[:, 1].max()])
+    per_px = uz_all.reshape(-1, 4, 2)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lo_px, hi_px = np.nanmin(per_px, axis=1), np.nanmax(per_px, axis=1)  # (pixels, 2): u, z
+        # A pixel's footprint on the wall along u and z (long along u at a grazing view), metres.
+        footprint = np.nanmedian(hi_px - lo_px, axis=0)
+    box = outline_box(lo_px, hi_px, footprint, lowest_bottom=kind == "door")
     valid = np.ones(4, bool)
     if border.any():
-        # A pixel's footprint on the wall along u and z (long along u at a grazing view), metres.
-        per_px = uz_all.reshape(-1, 4, 2)
-        with np.errstate(invalid="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            footprint = np.nanmedian(np.nanmax(per_px, axis=1) - np.nanmin(per_px, axis=1), axis=0)
         for e in range(4):
             axis, other = (0, 1) if e < 2 else (1, 0)
             tol = 2.0 * float(footprint[axis])
@@ -204,3 +211,36 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
             covered = len(np.unique(np.clip(bins, 0, _EDGE_BINS - 1)))
             valid[e] = covered >= 0.5 * _EDGE_BINS
     return Rect(vi, kind, wi, box, valid, int(stat[4]))
+
+
+def outline_box(lo_px: np.ndarray, hi_px: np.ndarray, footprint: np.ndarray, lowest_bottom: bool = False) -> np.ndarray:
+    """u0, u1, z0, z1 of a component from its boundary pixels' squares on the wall (``lo_px``,
+    ``hi_px``: (pixels, 2) least and greatest u and z of each square; NaN where its rays missed).
+
+    Each edge is the median, over strips one pixel footprint wide across it, of the outline in that
+    strip (e.g. u1: in each strip of z, the farthest u of a square). The extreme of all the squares
+    is wider than the opening by about a pixel: where an edge runs aslant in the image its pixels
+    form a staircase, and the extreme takes the outermost step of it (windows came out 1-6 cm
+    too wide and too tall, more on far walls); a bump of an imperfect mask moved it too. Each
+    strip's outline straddles the true edge by half a pixel either way, so their median does not.
+
+    ``lowest_bottom`` (a door): z0 is the lowest strip's instead. The floor runs in under a door to
+    its leaf, set back behind the face, so the mask's lower edge is the leaf's foot, which lands a few
+    centimetres up when lifted onto the face; only the jambs reach down to the face's edge.
+    """
+    ok = np.isfinite(lo_px).all(axis=1) & np.isfinite(hi_px).all(axis=1)
+    lo, hi = lo_px[ok], hi_px[ok]
+    if not len(lo):
+        return np.full(4, np.nan)
+    box = np.empty(4)
+    for axis, other in ((0, 1), (1, 0)):
+        centre = 0.5 * (lo[:, other] + hi[:, other])
+        width = float(footprint[other]) if np.isfinite(footprint[other]) and footprint[other] > 0 else 1.0
+        span = float(centre.max() - centre.min())
+        strips = np.floor((centre - centre.min()) / max(width, span / _MAX_STRIPS, 1e-12)).astype(np.int64)
+        order = np.argsort(strips, kind="stable")
+        starts = np.r_[0, np.flatnonzero(np.diff(strips[order])) + 1]
+        lows = np.minimum.reduceat(lo[order, axis], starts)
+        box[2 * axis] = float(lows.min() if (axis == 1 and lowest_bottom) else np.median(lows))
+        box[2 * axis + 1] = float(np.median(np.maximum.reduceat(hi[order, axis], starts)))
+    return box

@@ -1,0 +1,39 @@
+"""Robust estimates of one quantity from many noisy measurements of it.
+
+``biweight_location`` is Tukey's biweight M-estimate: a weighted mean in which a measurement's
+weight falls smoothly from 1 at the centre to 0 at ``c`` scaled MADs. A median is a rank: when the
+measurements spread widely (an imperfect mask grows or shrinks a window by a few pixels in each
+view), one measurement more or fewer moves it by half the gap between neighbouring values, about
+spread / n, even when that measurement is a gross outlier. A biweight gives a gross outlier no
+weight and an extra inlier one share of n, so the estimate moves little either way; and on tight
+data it is nearly as efficient as the mean (95 % at the default ``c``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Scaled MAD of normal data: 1.4826 x MAD estimates its standard deviation.
+MAD_TO_SIGMA = 1.4826
+#: Tukey's constant for 95 % efficiency on normal data, in scaled MADs.
+BIWEIGHT_C = 4.685
+
+
+def biweight_location(values, c: float = BIWEIGHT_C, iterations: int = 20) -> float:
+    """Tukey's biweight location of the 1-D ``values``, started at their median, the scale held at
+    their scaled MAD; the median itself when fewer than 3 values or a MAD of 0 (most values equal)."""
+    x = np.asarray(values, dtype=float).ravel()
+    m = float(np.median(x))
+    if len(x) < 3:
+        return m
+    scale = MAD_TO_SIGMA * float(np.median(np.abs(x - m)))
+    if scale <= 0.0:
+        return m
+    for _ in range(iterations):
+        u = (x - m) / (c * scale)
+        w = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0)
+        new = float(w @ x / w.sum())
+        if abs(new - m) <= 1e-9 * scale:
+            return new
+        m = new
+    return m

@@ -1,0 +1,34 @@
+"""One quantity from many noisy measurements: Tukey's biweight location."""
+
+import numpy as np
+import pytest
+
+from image2bim.geometry.robust import biweight_location
+
+
+def test_biweight_is_the_mean_of_tight_data_and_ignores_a_gross_outlier():
+    x = np.random.default_rng(0).normal(6.2, 0.01, 40)
+    assert biweight_location(x) == pytest.approx(x.mean(), abs=0.001)
+    assert biweight_location(np.r_[x, 9.0]) == pytest.approx(biweight_location(x), abs=1e-4)
+
+
+def test_one_measurement_more_moves_the_biweight_less_than_the_median_of_widely_spread_data():
+    """Edges of an imperfect mask spread over +-0.3 m in 35 views. A 36th view that is a blob far out
+    moves the median by about half the gap between two views' edges and the biweight a tenth of that; a
+    36th ordinary view moves the biweight by its share, less than the median."""
+    rng = np.random.default_rng(1)
+    moved = {"median, blob": [], "biweight, blob": [], "median, view": [], "biweight, view": []}
+    for _ in range(200):
+        x = rng.normal(6.2, 0.15, 35)
+        for what, extra in (("blob", 8.9), ("view", rng.normal(6.2, 0.15))):
+            y = np.r_[x, extra]
+            moved[f"median, {what}"].append(abs(np.median(y) - np.median(x)))
+            moved[f"biweight, {what}"].append(abs(biweight_location(y) - biweight_location(x)))
+    mean = {k: float(np.mean(v)) for k, v in moved.items()}
+    assert mean["median, blob"] > 0.003 and mean["biweight, blob"] < 0.15 * mean["median, blob"]
+    assert mean["biweight, view"] < 0.8 * mean["median, view"]
+
+
+def test_too_few_or_equal_values_give_the_median():
+    assert biweight_location([1.0, 3.0]) == 2.0
+    assert biweight_location([2.0, 2.0, 2.0, 5.0]) == 2.0
