@@ -37,6 +37,14 @@ def test_the_table_gives_each_size_and_marks_random_weights():
     assert "sam2.1_hiera_tiny*" in line and line.split()[-3:] == ["3.50", "2.00", "1.75"]
     assert "UNUSABLE for real segmentation" in text and "true masks" in text
     assert "16 registered" in text
+    # A longer SAM name widens its column: the numbers still line up under their heads.
+    big = dict(row, sam="sam2.1_hiera_base_plus", sam_size="base_plus")
+    report["sizes"][0]["segment"].append(big)
+    lines = format_segment_timing(report).splitlines()
+    head = next(li for li in lines if li.startswith("input"))
+    rows = [li for li in lines if li.startswith("640x480")]
+    assert len(rows) == 2 and all(len(r) == len(head) for r in rows)
+    assert all(r.index("3.50") == rows[0].index("3.50") for r in rows)
 
 
 def test_a_missing_models_config_is_named(tmp_path):

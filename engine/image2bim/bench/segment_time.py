@@ -204,7 +204,9 @@ def format_segment_timing(report: dict) -> str:
     m = report["machine"]
     lines = [f"segment stage per frame ({m.get('cpus')} CPUs, load average {m.get('load_average')}, "
              f"{m.get('platform')})", ""]
-    head = (f"{'input':<10} {'detector':<16} {'SAM 2.1':<18} {'boxes':>5} {'detect':>7} {'encode':>7} "
+    # The SAM column fits its longest name (sam2.1_hiera_base_plus and the unusable mark).
+    wide = max([18] + [len(r["sam"]) + 1 for e in report["sizes"] for r in e["segment"]])
+    head = (f"{'input':<10} {'detector':<16} {'SAM 2.1':<{wide}} {'boxes':>5} {'detect':>7} {'encode':>7} "
             f"{'decode':>7} {'masks':>6} {'r+p+w':>6} {'segment':>8} {'poses':>7} {'seg/poses':>9}")
     lines += [head, "-" * len(head)]
     marks = set()
@@ -215,7 +217,7 @@ def format_segment_timing(report: dict) -> str:
             rpw = s.get("read", 0) + s.get("paint", 0) + s.get("write", 0)
             sam = row["sam"] + ("*" if row["unusable"] else "")
             marks.add(row["boxes_from"])
-            lines.append(f"{entry['size']:<10} {row['detector']:<16} {sam:<18} {row['boxes_per_frame']:>5} "
+            lines.append(f"{entry['size']:<10} {row['detector']:<16} {sam:<{wide}} {row['boxes_per_frame']:>5} "
                          f"{s.get('detect', 0):>7.2f} {s.get('sam_encode', 0):>7.2f} {s.get('sam_decode', 0):>7.2f} "
                          f"{s.get('sam_masks', 0):>6.2f} {rpw:>6.2f} {row['per_frame_min_s']:>8.2f} "
                          f"{poses.get('poses_per_frame_s', float('nan')):>7.2f} "
