@@ -49,7 +49,8 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
     most ``corner_snap_m``), each within ``corner_extend_m``: sparse clouds leave corners without
     points over a metre or more (little texture, grazing views). Pairs are taken cheapest first
     (the summed moves); an extension may not cross another wall. An end left over moves onto a
-    non-parallel wall's line when that is within ``corner_snap_m`` of it and of that wall.
+    non-parallel wall's line when that is within ``corner_snap_m`` of it and of that wall. Before
+    that, an end whose line runs into a closed corner within ``corner_extend_m`` goes on to it.
     """
     sin_min = math.sin(math.radians(options.snap_min_angle_deg))
     tol, reach = options.corner_snap_m, max(options.corner_extend_m, options.corner_snap_m)
@@ -69,6 +70,7 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
                 pairs.append((abs(ti) + abs(tj), i, a, j, b, meet))
     new = list(walls)
     done: set = set()
+    corners: list[np.ndarray] = []
     for _, i, a, j, b, meet in sorted(pairs, key=lambda c: c[0]):
         if (i, a) in done or (j, b) in done:
             continue
@@ -80,6 +82,21 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
         if wi.length >= options.min_wall_length_m and wj.length >= options.min_wall_length_m:
             new[i], new[j] = wi, wj
             done |= {(i, a), (j, b)}
+            corners.append(meet)
+    # An end whose line runs into a corner already closed there (a wall continuing past a partition's
+    # end: its two pieces, each side of the partition, and the piece the points left short) goes on
+    # to it, within the same reach: the corner took the partition's end for the other piece.
+    for i, a in keys:
+        if (i, a) in done:
+            continue
+        p, d = end_of(new[i], a)
+        ahead = [(float((c - p) @ d), c) for c in corners]
+        ahead = [(t, c) for t, c in ahead if tol < t <= reach and float(np.linalg.norm(p + t * d - c)) <= 1e-6 + 0.5 * tol
+                 and not crosses(p, c, new, {i})]
+        if ahead:
+            t, c = min(ahead, key=lambda tc: tc[0])
+            new[i] = replace_end(new[i], a, p + t * d)
+            done.add((i, a))
     for i, a in keys:
         if (i, a) in done:
             continue

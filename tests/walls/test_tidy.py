@@ -1,0 +1,34 @@
+"""The plan tidied: corners closed, and a wall continuing past a partition's end reaching it."""
+
+import numpy as np
+
+from image2bim.artifacts.walls import Wall
+from image2bim.options import WallOptions
+from image2bim.walls.tidy import close_corners
+
+
+def wall(wid, start, end, points=1000):
+    d = np.subtract(end, start) / np.linalg.norm(np.subtract(end, start))
+    return Wall(wid, tuple(map(float, start)), tuple(map(float, end)), (-float(d[1]), float(d[0])), 0.0, 2.5, 0.9,
+                points, (0, 0, 0, 0))
+
+
+def test_two_ends_meet_at_their_lines_crossing():
+    a, b = close_corners([wall("a", (0, 0), (3.0, 0)), wall("b", (4.0, 1.0), (4.0, 3))], WallOptions())
+    assert np.allclose(a.end, (4.0, 0.0)) and np.allclose(b.start, (4.0, 0.0))
+
+
+def test_a_wall_past_a_partitions_end_reaches_the_corner_the_other_piece_took():
+    """An outer wall in two pieces, either side of a partition that meets it: the left piece and
+    the partition close their corner; the right piece, left 1.3 m short by its points, goes on to
+    that corner, so the room on the right is closed too."""
+    left = wall("left", (-5.0, 3.3), (-0.2, 3.3))
+    partition = wall("partition", (-0.2, -3.3), (-0.2, 3.3))
+    right = wall("right", (5.2, 3.3), (1.1, 3.3))
+    out = {w.id: w for w in close_corners([left, partition, right], WallOptions())}
+    assert np.allclose(out["left"].end, (-0.2, 3.3)) and np.allclose(out["partition"].end, (-0.2, 3.3))
+    assert np.allclose(out["right"].end, (-0.2, 3.3))
+    # Beyond corner_extend_m (2 m) it stays where its points end.
+    far = wall("right", (5.2, 3.3), (2.0, 3.3))
+    out = {w.id: w for w in close_corners([left, partition, far], WallOptions())}
+    assert np.allclose(out["right"].end, (2.0, 3.3))
