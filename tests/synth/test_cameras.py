@@ -51,6 +51,20 @@ def test_walk_stays_inside_at_eye_height_and_moves_smoothly(kind):
     assert all(_is_rotation(p.R) for p in poses)
 
 
+@pytest.mark.parametrize("seed", [3, 31])
+def test_the_apartment_walk_turns_and_steps_gradually_through_its_doorways(seed):
+    """Every frame overlaps the one before, at the doorways too: seed 31's walk once turned 121
+    degrees between two frames there, no feature matched across, and SfM split the walk in two."""
+    b = build_building("apartment", seed)
+    poses = b.camera_path(90)
+    assert len(poses) == 90
+    c = np.array([p.center for p in poses])
+    assert np.linalg.norm(np.diff(c, axis=0), axis=1).max() < 0.75
+    turns = [np.degrees(np.arccos(np.clip(_forward(a) @ _forward(b), -1, 1))) for a, b in zip(poses, poses[1:])]
+    assert max(turns) < 40.0  # the horizontal field of view is 64 degrees
+    assert all(_is_rotation(p.R) for p in poses)
+
+
 def test_facade_flight_follows_the_papers_heights_scaled_to_the_building():
     b = build_building("facade", 0)
     height = b.gt["walls"][0]["height"]

@@ -17,7 +17,8 @@ quads in the doorway the renderer intersects besides the mesh), as a segmentatio
 its reveals are door-labelled faces as every opening's are.
 
 The walk: one loop per room (``cameras.walk_path``), each turned so that it ends by the door to the
-next room, and a few frames through each doorway between them.
+next room, and a few frames through each doorway between them, joined to the loops by frames that
+turn and step gradually (``_bridge``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,11 @@ from .mesh import Hole, MeshBuilder, add_wall, M_CEILING, M_FLOOR, M_WALL
 
 TRANSIT_FRAMES = 4
 """Frames walked through each doorway between two rooms' loops."""
+BRIDGE_STEP_M = 0.4
+BRIDGE_TURN_DEG = 25.0
+"""Between a loop and a doorway, frames at most this far and this much turned apart (``_bridge``), as a
+hand-held video's are: seed 31's walk turned 121 degrees between two frames at a doorway, no feature
+matched across, and SfM split the walk in two."""
 
 
 def _rect(x0, y0, x1, y1) -> np.ndarray:
@@ -116,13 +122,10 @@ def apartment(seed: int, rng: np.random.Generator, building_cls, wall_cls, openi
     d12, d23 = door_centre(openings[0]), door_centre(openings[1])
     path_seed = int(rng.integers(2**31))
 
-    def path(n: int):
+    order = [("R1", d12), ("R2", d23), ("R3", None)]
+
+    def walk(counts, n: int):
         r = np.random.default_rng([path_seed, n])
-        order = [("R1", d12), ("R2", d23), ("R3", None)]
-        loops = n - TRANSIT_FRAMES * 2
-        per = np.array([np.ptp(rooms[k], axis=0).sum() for k, _ in order])
-        counts = np.maximum(8, np.round(loops * per / per.sum()).astype(int))
-        counts[-1] = max(8, loops - counts[:-1].sum())
         poses = []
         prev_exit = None
         for (name, exit_door), k in zip(order, counts):
@@ -131,16 +134,55 @@ def apartment(seed: int, rng: np.random.Generator, building_cls, wall_cls, openi
                 last = int(np.argmin([np.linalg.norm(p.center[:2] - exit_door) for p in loop]))
                 loop = loop[last + 1:] + loop[:last + 1]
             if prev_exit is not None:
-                poses += _through(prev_exit, rooms[name], r, height)
+                through = _through(prev_exit, rooms[name], r, height)
+                poses += _bridge(poses[-1], through[0], r) + through + _bridge(through[-1], loop[0], r)
             poses += loop
             prev_exit = (exit_door, rooms[name])
-        return poses[:n]
+        return poses
+
+    def path(n: int):
+        per = np.array([np.ptp(rooms[k], axis=0).sum() for k, _ in order])
+
+        def shares(loops):
+            counts = np.maximum(8, np.round(loops * per / per.sum()).astype(int))
+            counts[-1] = max(8, loops - counts[:-1].sum())
+            return counts
+
+        # The bridges take frames from the loops, shared by the rooms' sizes; how many they take
+        # depends on where the loops start, so a few rounds settle it, and the last room evens it out.
+        bridges = 0
+        for _ in range(6):
+            counts = shares(n - TRANSIT_FRAMES * 2 - bridges)
+            poses = walk(counts, n)
+            if len(poses) == n:
+                return poses
+            bridges = len(poses) - int(counts.sum()) - TRANSIT_FRAMES * 2
+        counts[-1] = max(8, counts[-1] + n - len(poses))
+        return walk(counts, n)[:n]
 
     info = {"rooms": len(rooms), "partition_thickness_m": [round(tp, 6), round(tq, 6)],
             "exterior_thickness_m": round(te, 6)}
     building = building_cls("apartment", seed, True, mb.build(), walls, openings, door_h, path, gt, info)
     building.portals = portals
     return building
+
+
+def _bridge(a, b, rng) -> list:
+    """Frames between poses ``a`` and ``b`` (not included): the eye moves on a straight line and the
+    view turns about the vertical, in equal steps of at most ``BRIDGE_STEP_M`` and ``BRIDGE_TURN_DEG``."""
+    look_a, look_b = a.R[2], b.R[2]  # each camera's z axis in the world: where it looks
+    yaw_a, yaw_b = np.arctan2(look_a[1], look_a[0]), np.arctan2(look_b[1], look_b[0])
+    turn = (yaw_b - yaw_a + np.pi) % (2 * np.pi) - np.pi
+    steps = int(max(np.ceil(np.linalg.norm(b.center - a.center) / BRIDGE_STEP_M),
+                    np.ceil(abs(np.degrees(turn)) / BRIDGE_TURN_DEG), 1))
+    out = []
+    for k in range(1, steps):
+        f = k / steps
+        yaw = yaw_a + turn * f
+        eye = (1 - f) * a.center + f * b.center + np.array([*rng.normal(0, 0.02, 2), rng.normal(0, 0.01)])
+        out.append(cameras.jittered_pose(eye, np.array([np.cos(yaw), np.sin(yaw), 0.0]), rng.normal(0, np.radians(1)),
+                                         np.radians(-3.0), rng.normal(0, np.radians(1))))
+    return out
 
 
 def _through(exit_info, next_room, rng, height):
