@@ -32,3 +32,20 @@ def test_a_wall_past_a_partitions_end_reaches_the_corner_the_other_piece_took():
     far = wall("right", (5.2, 3.3), (2.0, 3.3))
     out = {w.id: w for w in close_corners([left, partition, far], WallOptions())}
     assert np.allclose(out["right"].end, (2.0, 3.3))
+
+
+def test_pieces_of_one_face_line_a_little_apart_become_one_wall():
+    """0.85 m between two pieces of a room's side (the split was at a wider gap in the points, and
+    the ends moved since): one wall, with the longer piece's line and the pieces' outer ends."""
+    from image2bim.walls.tidy import join_collinear
+
+    low = wall("low", (5.21, -3.29), (5.21, 0.74), points=900)
+    high = wall("high", (5.205, 1.59), (5.205, 3.29), points=400)
+    (joined,) = join_collinear([low, high], WallOptions())
+    assert np.allclose(joined.start, (5.21, -3.29)) and np.allclose(joined.end, (5.21, 3.29))
+    assert joined.inlier_count == 1300 and joined.normal == low.normal
+    # Wider than max_gap_m (1 m), or facing the other way, or another wall across the gap: two walls.
+    assert len(join_collinear([low, wall("high", (5.21, 1.9), (5.21, 3.29))], WallOptions())) == 2
+    assert len(join_collinear([low, wall("back", (5.21, 3.29), (5.21, 1.59))], WallOptions())) == 2
+    across = wall("across", (4.0, 1.2), (6.0, 1.2))
+    assert len(join_collinear([low, high, across], WallOptions())) == 3

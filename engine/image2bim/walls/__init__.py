@@ -41,8 +41,10 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
    because sparse points thin out at corners and the footprint must close:
    two ends of non-parallel walls whose lines meet ahead of both within ``corner_extend_m``
    (or behind by at most ``corner_snap_m``) both move to that intersection, nearest pairs
-   first; an end left over moves onto a wall it nearly touches (T-junction, ``corner_snap_m``);
-   last, where two walls still cross, the one that overshoots is trimmed, else the weaker dropped.
+   first, and an end whose line runs into such a corner goes on to it; an end left over moves onto
+   a wall it nearly touches (T-junction, ``corner_snap_m``); pieces of one face line at most
+   ``max_gap_m`` apart are joined; last, where two walls still cross, the one that overshoots is
+   trimmed, else the weaker dropped.
    What was dropped is listed in walls.json with the reason.
 
 Blank walls (issue 14): before step 7, where the views have label masks (``boundaries``), the walls'
@@ -89,7 +91,7 @@ from .layout import pair_faces, remove_crossings, snap_directions
 from .lines import boundary_walls, sky_tops
 from .measure import to_levels, to_wall
 from .sides import face_cameras
-from .tidy import close_corners, ordered
+from .tidy import close_corners, join_collinear, ordered
 
 STAGE = "walls"
 
@@ -148,7 +150,7 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
                          f"{options.min_points} on a vertical plane)")
     progress.update(0.9, message="tidy")
     walls = pair_faces(walls, options)
-    walls, crossed = remove_crossings(close_corners(walls, options), options)
+    walls, crossed = remove_crossings(join_collinear(close_corners(walls, options), options), options)
     dropped += crossed
     walls = ordered(walls)
     write_walls(ws, walls, dropped, _fusion_ids(fusion, walls), floor_lines)

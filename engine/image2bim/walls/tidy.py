@@ -1,5 +1,6 @@
 """The plan tidied (step 7): corners and T-junctions closed (a thick wall met from behind at its other
-face, ``layout.back_line``), walls numbered around the middle."""
+face, ``layout.back_line``), pieces of one face line joined across a gap, walls numbered around the
+middle."""
 
 from __future__ import annotations
 
@@ -121,6 +122,66 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
             if cand.length >= options.min_wall_length_m:
                 new[i] = cand
     return new
+
+
+def join_collinear(walls: list[Wall], options: WallOptions) -> list[Wall]:
+    """Pieces of one face line with at most ``max_gap_m`` between them become one wall.
+
+    Two walls are pieces of one face when they are parallel within ``merge_angle_deg``, face the
+    same way, each one's middle lies within ``merge_distance_m`` of the other's line, their bases
+    and tops agree within ``level_snap_m``, and no wall crosses the gap between them. The faces
+    stage splits a face only at gaps in its points wider than ``max_gap_m``; the ends then moved
+    (extended over the points the filter dropped, fused with the floor line, closed at corners),
+    and a gap under that width left between the pieces is no gap in a wall (a room left open: an
+    apartment's room went missing from its plan). The longer piece gives the joined wall its line,
+    levels and attributes; the ends are the pieces' outermost.
+    """
+    cos_tol = math.cos(math.radians(options.merge_angle_deg))
+    out = list(walls)
+    while True:
+        best = None
+        for i, a in enumerate(out):
+            for j in range(i + 1, len(out)):
+                b = out[j]
+                na, nb = np.array(a.normal), np.array(b.normal)
+                if na @ nb < cos_tol:
+                    continue
+                pa, pb = np.array(a.start), np.array(b.start)
+                mid_a, mid_b = (pa + np.array(a.end)) / 2, (pb + np.array(b.end)) / 2
+                if abs((mid_b - pa) @ na) > options.merge_distance_m or abs((mid_a - pb) @ nb) > options.merge_distance_m:
+                    continue
+                if abs(a.base_z - b.base_z) > options.level_snap_m or \
+                        abs(a.base_z + a.height - b.base_z - b.height) > options.level_snap_m:
+                    continue
+                u = np.array(a.end) - pa
+                u /= np.linalg.norm(u)
+                sa = sorted(float((np.array(p) - pa) @ u) for p in (a.start, a.end))
+                sb = sorted(float((np.array(p) - pa) @ u) for p in (b.start, b.end))
+                gap = max(sb[0] - sa[1], sa[0] - sb[1])
+                if gap > options.max_gap_m:
+                    continue
+                if gap > 0:
+                    lo, hi = (sa[1], sb[0]) if sb[0] >= sa[1] else (sb[1], sa[0])
+                    if crosses(pa + lo * u, pa + hi * u, out, {i, j}):
+                        continue
+                if best is None or gap < best[0]:
+                    best = (gap, i, j, u, min(sa[0], sb[0]), max(sa[1], sb[1]))
+        if best is None:
+            return out
+        _, i, j, u, lo, hi = best
+        a, b = (out[i], out[j]) if out[i].length >= out[j].length else (out[j], out[i])
+        pa = np.array(out[i].start)
+        # On the longer piece's line: the pieces' outermost ends projected onto it.
+        origin = np.array(a.start) + ((pa - np.array(a.start)) @ u) * u
+        ends = [origin + lo * u, origin + hi * u]
+        if (ends[1] - ends[0]) @ (np.array(a.end) - np.array(a.start)) < 0:
+            ends.reverse()
+        joined = replace(a, start=(float(ends[0][0]), float(ends[0][1])), end=(float(ends[1][0]), float(ends[1][1])),
+                         inlier_count=a.inlier_count + b.inlier_count,
+                         confidence=(a.confidence * a.length + b.confidence * b.length) / (a.length + b.length),
+                         thickness=a.thickness if a.thickness is not None else b.thickness,
+                         sources=tuple(dict.fromkeys(a.sources + b.sources)), views=max(a.views, b.views))
+        out = [w for k, w in enumerate(out) if k not in (i, j)] + [joined]
 
 
 def ordered(walls: list[Wall]) -> list[Wall]:
