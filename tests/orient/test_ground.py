@@ -13,7 +13,7 @@ import pytest
 from image2bim.geometry.camera import Intrinsics, Pose, View, pixel_rays
 from image2bim.labels import BACKGROUND, WALL
 from image2bim.options import OrientOptions
-from image2bim.orient.ground import ground_from_masks, level_of
+from image2bim.orient.ground import ground_from_masks, level_of, levelling
 
 K = Intrinsics(300.0, 300.0, 160.0, 120.0, 320, 240)
 #: Wall rectangles in plan: (start, end), each 6 m tall from z = 0.
@@ -131,3 +131,18 @@ def test_feet_along_one_facade_level_it_only_along_the_facade():
     assert n[0] == pytest.approx(-0.002, abs=1e-4)
     assert n[1] == 0.0  # across the facade the feet say nothing: left to the walls
     assert level_of(line[:5], line_views[:5], OrientOptions()) is None
+
+
+def test_feet_far_from_the_walls_up_do_not_level_the_frame():
+    """A plane of feet 0.11 degrees off the walls' up refines it; one 3.4 degrees off (ground laid to
+    fall, or mask edges that are not the feet) is not level ground under plumb walls: the walls keep
+    their up, and the tilt is reported."""
+    gentle, steep = (0.002, 0.0), (0.06, 0.0)
+    feet, views = _perimeter_feet(gentle)
+    normal, tilt = levelling(SimpleNamespace(feet=feet, feet_views=views), OrientOptions())
+    assert normal is not None and tilt == pytest.approx(0.115, abs=0.01)
+    feet, views = _perimeter_feet(steep)
+    normal, tilt = levelling(SimpleNamespace(feet=feet, feet_views=views), OrientOptions())
+    assert normal is None and tilt == pytest.approx(3.43, abs=0.05)
+    normal, _ = levelling(SimpleNamespace(feet=feet, feet_views=views), OrientOptions(level_max_deg=5.0))
+    assert normal is not None

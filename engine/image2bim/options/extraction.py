@@ -121,6 +121,11 @@ class OrientOptions:
     level_min_span_ratio: float = 0.2
     """The feet fix the slope along a plan direction only where they span at least this share of their
     widest spread (one facade's feet are a line: the slope across it is left to the walls)."""
+    level_max_deg: float = 0.5
+    """The feet only refine the walls' up: a plane of feet farther than this from it, degrees, is not
+    level ground under plumb walls (a forecourt laid to fall, 1-2 % for drainage, or mask edges that
+    are not the feet: 3-4 degrees on the Sceaux photos with rough masks), and the walls keep their up.
+    The corrections on the rendered scenes were 0.01-0.17 degrees."""
     ground_band_fraction: float = 0.03
     """A view's feet within this share of the walls' height (p2..p98) of that guess are on the
     ground; higher ones are occluders in front of the wall or walls standing on a roof."""

@@ -68,7 +68,7 @@ from .cues import ScaleCue, fuse
 from .door_masks import MaskViews
 from .doors import door_cue
 from .geo import gps_cue, metric_poses_cue
-from .ground import ground_from_masks, level_of
+from .ground import ground_from_masks, levelling
 from .markers import marker_cue
 
 STAGE = "orient"
@@ -131,13 +131,15 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     pts_r = pts @ rot.T
     origin = origin_of(pts_r, cloud.labels, options)
     masks = MaskViews(ws, views, rot) if views and ws.masks.is_dir() else None
-    ground, levelled = None, None
+    ground, levelled, not_levelled = None, None, None
     if options.ground_from_masks and masks is not None and len(floor_pts) < options.min_surface_points:
         progress.update(0.65, message="ground")
         ground = ground_from_masks(masks, pts_r[cloud.labels == WALL], options)
-        normal = level_of(ground.feet, ground.feet_views, options) if ground is not None and options.level_from_ground else None
-        if normal is not None:  # level on the ground the walls stand on, then read their feet again
-            levelled = math.degrees(math.acos(min(1.0, float(normal[2]))))
+        normal, tilt = levelling(ground, options) if ground is not None and options.level_from_ground else (None, None)
+        if normal is None:
+            not_levelled = tilt
+        else:  # level on the ground the walls stand on, then read their feet again
+            levelled = tilt
             up = rot.T @ normal
             rot = _frame(up, wall_n, options)
             pts_r = pts @ rot.T
@@ -178,7 +180,8 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
               "views": len(views), "doors": len(door_heights), "scale_method": method,
               "cues": [c.name for c in cues if c.used], "ground": _ground_counts(ground, lowest_walls, factor,
                                                                                len(floor_pts), options),
-              "levelled_on_ground_deg": None if levelled is None else round(levelled, 5)}
+              "levelled_on_ground_deg": None if levelled is None else round(levelled, 5),
+              "ground_tilt_not_levelled_deg": None if not_levelled is None else round(not_levelled, 5)}
     record_stage(ws, STAGE, stamp, [ws.alignment_json], time.perf_counter() - t0, counts)
     progress.update(1.0, message=f"scale {method}")
     return OrientResult(alignment, skipped=False, counts=counts)

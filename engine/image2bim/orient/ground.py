@@ -153,6 +153,17 @@ def level_of(feet: np.ndarray, feet_views: np.ndarray, options: OrientOptions) -
     return n / np.linalg.norm(n)
 
 
+def levelling(ground, options: OrientOptions) -> tuple[np.ndarray | None, float | None]:
+    """The up to level the rotated frame on: the plane of ``ground``'s feet (``level_of``), or None
+    when there is none or it is more than ``level_max_deg`` from the walls' up (the frame's z); and
+    that plane's tilt from the walls' up, degrees (None: no plane)."""
+    normal = level_of(ground.feet, ground.feet_views, options)
+    if normal is None:
+        return None, None
+    tilt = math.degrees(math.acos(min(1.0, float(normal[2]))))
+    return (normal if tilt <= options.level_max_deg else None), tilt
+
+
 def _view_means(values: np.ndarray, own: np.ndarray, keep: np.ndarray) -> np.ndarray:
     """(views, k) the mean of ``values`` (n, k) over the kept points of each view (0 where none is kept)."""
     sums = np.zeros((own.max() + 1, values.shape[1]))
