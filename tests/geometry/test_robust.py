@@ -32,3 +32,10 @@ def test_one_measurement_more_moves_the_biweight_less_than_the_median_of_widely_
 def test_too_few_or_equal_values_give_the_median():
     assert biweight_location([1.0, 3.0]) == 2.0
     assert biweight_location([2.0, 2.0, 2.0, 5.0]) == 2.0
+
+
+def test_weights_make_a_coarse_measurement_count_less():
+    """Three fine measurements around 1.0 and a coarse one at 1.12 (a sixteenth of the weight)."""
+    x = [0.96, 1.0, 1.04, 1.12]
+    even, weighted = biweight_location(x), biweight_location(x, weights=[1, 1, 1, 1 / 16])
+    assert even > 1.02 and weighted == pytest.approx(1.0, abs=0.005)

@@ -322,3 +322,15 @@ def test_a_rectangle_joining_two_windows_does_not_found_a_group_that_swallows_th
     # Whichever window founds its group first, the merged view joins neither.
     again = group_rects(right + [merged] + left, min_overlap=0.5, margin=0.1)
     assert sorted(len(g) for g in again) == [1, 4, 4]
+
+
+def test_a_far_view_weighs_less_and_a_close_up_at_most_twice_a_typical_view():
+    from image2bim.openings.lift import Rect, _precision
+
+    def rect(fp):
+        return Rect(0, "window", 0, np.zeros(4), np.ones(4, bool), 100, np.array([fp, fp]))
+
+    w = _precision([rect(0.01), rect(0.01), rect(0.01), rect(0.1), rect(0.001), rect(float("nan"))], 0)
+    assert w[3] / w[0] == pytest.approx(2 / 101, rel=1e-6)  # ten times coarser: about a fiftieth
+    assert w[4] / w[0] == pytest.approx(2 / 1.01, rel=1e-6)  # ten times finer: at most twice
+    assert w[5] == w[0]  # no footprint: a typical view

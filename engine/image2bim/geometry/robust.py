@@ -19,10 +19,12 @@ MAD_TO_SIGMA = 1.4826
 BIWEIGHT_C = 4.685
 
 
-def biweight_location(values, c: float = BIWEIGHT_C, iterations: int = 20) -> float:
+def biweight_location(values, c: float = BIWEIGHT_C, iterations: int = 20, weights=None) -> float:
     """Tukey's biweight location of the 1-D ``values``, started at their median, the scale held at
-    their scaled MAD; the median itself when fewer than 3 values or a MAD of 0 (most values equal)."""
+    their scaled MAD; the median itself when fewer than 3 values or a MAD of 0 (most values equal).
+    ``weights``: each value's own weight besides the biweight's (e.g. 1 / its variance)."""
     x = np.asarray(values, dtype=float).ravel()
+    own = np.ones(len(x)) if weights is None else np.asarray(weights, dtype=float).ravel()
     m = float(np.median(x))
     if len(x) < 3:
         return m
@@ -31,7 +33,9 @@ def biweight_location(values, c: float = BIWEIGHT_C, iterations: int = 20) -> fl
         return m
     for _ in range(iterations):
         u = (x - m) / (c * scale)
-        w = np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0)
+        w = own * np.where(np.abs(u) < 1.0, (1.0 - u * u) ** 2, 0.0)
+        if w.sum() <= 0.0:
+            return m
         new = float(w @ x / w.sum())
         if abs(new - m) <= 1e-9 * scale:
             return new

@@ -9,7 +9,7 @@ opening seen in enough views and in enough of the views that should show it.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -40,6 +40,8 @@ class Rect:
     valid: np.ndarray
     """Which of the four edges this view measured (False: cut by the image border)."""
     area_px: int
+    footprint: np.ndarray = field(default_factory=lambda: np.ones(2))
+    """A pixel's size on the wall along u and z, metres: how finely this view measures the edges."""
 
     @property
     def area(self) -> float:
@@ -118,7 +120,8 @@ def _rectangles(ws, walls, views, options, progress) -> tuple[list[Rect], list[i
 def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> tuple[dict | None, dict | None]:
     """One group of rectangles on wall ``wi`` as an opening, or None and why it is dropped.
 
-    Each edge is the biweight location (``geometry.robust``) of the views that measured it: one
+    Each edge is the biweight location (``geometry.robust``) of the views that measured it, each
+    weighted by how finely it sees the wall there (``_precision``): one
     view more or fewer, or a blob of an imperfect mask that joined the group, barely moves it, where
     a median moved by the gap between two views' edges (2 cm between two seeds' runs of a facade
     with noisy masks). A partial view's cut edge is left out; an edge no view measured is the
@@ -129,12 +132,12 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
     wall = walls[wi]
     support = sorted({r.view for r in group})
     box = np.empty(4)
-    measured = 0
+    edges = 0
     for e in range(4):
-        vals = [r.box[e] for r in group if r.valid[e]]
-        if vals:
-            box[e] = biweight_location(vals)
-            measured += 1
+        measured = [r for r in group if r.valid[e]]
+        if measured:
+            box[e] = biweight_location([r.box[e] for r in measured], weights=_precision(measured, e // 2))
+            edges += 1
         else:  # no view saw this edge: the partial views' envelope is a lower bound
             box[e] = min(r.box[e] for r in group) if e in (0, 2) else max(r.box[e] for r in group)
     centre = wall.to_world(0.5 * (box[0] + box[1]), 0.5 * (box[2] + box[3]))
@@ -163,7 +166,20 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
         if inside.sum() >= options.min_depth_points:
             depth = recess_depth(uzn[inside, 2], options)
     return box_entry(kind, wall, *box, depth, confidence, views=len(support),
-                     full_views=len({r.view for r in group if r.valid.all()}), edges_measured=measured), None
+                     full_views=len({r.view for r in group if r.valid.all()}), edges_measured=edges), None
+
+
+def _precision(rects: list[Rect], axis: int) -> np.ndarray:
+    """Each view's weight for an edge across ``axis`` (0: u, 1: z): 1 / (f^2 + m^2), with f its
+    pixel's size on the wall and m the views' median of it. A far or grazing view's pixel is large on
+    the wall, so it reads the edge coarsely (a 31-pixel sliver seen along the facade moved the
+    group's edge by 2 cm when it joined); a near view's error is not all pixels (a blob, its pose),
+    so it counts at most twice a typical view, not the whole of one close-up."""
+    fp = np.array([float(r.footprint[axis]) for r in rects])
+    good = np.isfinite(fp) & (fp > 0)
+    typical = float(np.median(fp[good])) if good.any() else 1.0
+    fp[~good] = typical
+    return 1.0 / (fp ** 2 + typical ** 2)
 
 
 def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, options, side: int = 1) -> Rect | None:
@@ -210,7 +226,7 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
             bins = np.floor((uz[inner, other] - lo) / max(hi - lo, 1e-9) * _EDGE_BINS).astype(int)
             covered = len(np.unique(np.clip(bins, 0, _EDGE_BINS - 1)))
             valid[e] = covered >= 0.5 * _EDGE_BINS
-    return Rect(vi, kind, wi, box, valid, int(stat[4]))
+    return Rect(vi, kind, wi, box, valid, int(stat[4]), np.asarray(footprint, float))
 
 
 def outline_box(lo_px: np.ndarray, hi_px: np.ndarray, footprint: np.ndarray, lowest_bottom: bool = False) -> np.ndarray:
