@@ -13,7 +13,7 @@ import pytest
 from image2bim.geometry.camera import Intrinsics, Pose, View, pixel_rays
 from image2bim.labels import BACKGROUND, WALL
 from image2bim.options import OrientOptions
-from image2bim.orient.ground import ground_from_masks, level_of, levelling
+from image2bim.orient.ground import ground_from_masks, level_of, levelling, resampled_sd
 
 K = Intrinsics(300.0, 300.0, 160.0, 120.0, 320, 240)
 #: Wall rectangles in plan: (start, end), each 6 m tall from z = 0.
@@ -146,3 +146,15 @@ def test_feet_far_from_the_walls_up_do_not_level_the_frame():
     assert normal is None and tilt == pytest.approx(3.43, abs=0.05)
     normal, _ = levelling(SimpleNamespace(feet=feet, feet_views=views), OrientOptions(level_max_deg=5.0))
     assert normal is not None
+
+
+def test_the_grounds_error_counts_how_far_it_moves_when_the_views_change():
+    """Rough masks: each of 6 views reads feet scattered over a metre or more, and which views fall in
+    the lowest band hinges on one view; resampling the views moves the ground by decimetres. Views that
+    agree to a millimetre barely move it."""
+    rng = np.random.default_rng(1)
+    rough = [list(rng.uniform(-3.5, -2.0, 4)) for _ in range(6)]
+    assert resampled_sd(rough, 0.7, OrientOptions()) > 0.1
+    clean = [list(rng.normal(0.0, 0.001, 4)) for _ in range(6)]
+    assert resampled_sd(clean, 0.7, OrientOptions()) < 0.002
+    assert resampled_sd(rough, 0.7, OrientOptions()) == resampled_sd(rough, 0.7, OrientOptions())

@@ -111,6 +111,10 @@ class OrientOptions:
     ground_mask_bias_px: float = 0.5
     """A mask's edge may sit this far off in every view alike, pixels (as ``door_mask_bias_px``): the
     ground's error is at least this of a pixel's height at the feet."""
+    ground_bootstrap: int = 200
+    """The ground's error also counts how much it moves when the views are resampled (this many times,
+    seeded): which views' feet fall in the lowest band can change with one view, and the views' spread
+    alone then understated it (0.1 m reported, 0.43 m between two seeds' runs on the Sceaux photos)."""
     ground_points_per_run: int = 10
     """Foot points kept per run (evenly along it) for the ground's slope."""
     level_from_ground: bool = True

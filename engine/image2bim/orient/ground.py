@@ -76,28 +76,51 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
             points.append(hits)
             shown.append(view)
     feet = [[float(np.median(h[:, 2])) for h in hits] for hits in points]  # per view: its runs' feet
-    lows = [float(np.min(z)) for z in feet]
-    if len(lows) < options.ground_min_views:
+    if len(feet) < options.ground_min_views:
         return None
-    # The lowest foot of each view: higher edges in the same view are occluders or set-back walls.
-    lows = np.array(lows)
     lo, hi = np.percentile(walls[:, 2], [2.0, 98.0])
     band = options.ground_band_fraction * float(hi - lo)
-    low = float(np.percentile(lows, options.ground_low_percentile))
-    near = np.array([float(np.median([v for v in z if abs(v - low) <= band] or [np.nan])) for z in feet])
-    used = [(vi, h) for vi, (z, hits) in enumerate(zip(feet, points)) for v, h in zip(z, hits)
-            if abs(v - low) <= band]
-    near = near[np.isfinite(near)]
-    if len(near) < options.ground_min_views:
+    found = _lowest_agreed(feet, band, options)
+    if found is None:
         return None
-    z = float(np.median(near))
+    z, near, low = found
+    used = [(vi, h) for vi, (zs, hits) in enumerate(zip(feet, points)) for v, h in zip(zs, hits)
+            if abs(v - low) <= band]
     spread = MAD_TO_SIGMA * float(np.median(np.abs(near - z)))
+    resampled = resampled_sd(feet, band, options)
     pixel = float(np.median([np.median(_pixel_height(h, shown[vi])) for vi, h in used]))
-    se = math.hypot(MEDIAN_SE_FACTOR * spread / math.sqrt(len(near)), options.ground_mask_bias_px * pixel)
+    se = math.hypot(max(MEDIAN_SE_FACTOR * spread / math.sqrt(len(near)), resampled),
+                    options.ground_mask_bias_px * pixel)
     per_run = options.ground_points_per_run
     picks = [(vi, h[np.linspace(0, len(h) - 1, min(per_run, len(h))).astype(int)]) for vi, h in used]
     return Ground(z, se, int(len(near)), int(sum(len(f) for f in feet)), np.concatenate([h for _, h in picks]),
                   np.concatenate([np.full(len(h), vi) for vi, h in picks]))
+
+
+def resampled_sd(feet: list[list[float]], band: float, options: OrientOptions) -> float:
+    """The standard deviation of ``_lowest_agreed``'s height over ``ground_bootstrap`` resamplings of
+    the views (seeded): which views' feet fall in the lowest band can change with one view."""
+    rng = np.random.default_rng(options.seed)
+    again = [_lowest_agreed([feet[i] for i in rng.integers(0, len(feet), len(feet))], band, options)
+             for _ in range(options.ground_bootstrap)]
+    z = np.array([a[0] for a in again if a is not None])
+    return float(np.std(z)) if len(z) >= 2 else 0.0
+
+
+def _lowest_agreed(feet: list[list[float]], band: float, options: OrientOptions):
+    """The ground from each view's feet heights: ``(z, the views' heights near it, the first guess)``,
+    or None when fewer than ``ground_min_views`` views have feet near the first guess.
+
+    Each view's lowest foot (higher edges in the same view are occluders or set-back walls); their
+    ``ground_low_percentile`` is the first guess; each view's feet within ``band`` of it, their median;
+    the median of those over the views."""
+    lows = np.array([float(np.min(z)) for z in feet])
+    low = float(np.percentile(lows, options.ground_low_percentile))
+    near = np.array([float(np.median([v for v in z if abs(v - low) <= band] or [np.nan])) for z in feet])
+    near = near[np.isfinite(near)]
+    if len(near) < options.ground_min_views:
+        return None
+    return float(np.median(near)), near, low
 
 
 def _pixel_height(hits: np.ndarray, view: View) -> np.ndarray:
