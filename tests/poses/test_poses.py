@@ -197,6 +197,31 @@ def test_matching_runs_one_pycolmap_worker_whatever_the_thread_option(small_room
     assert seen == [database.MATCH_THREADS] == [1]
 
 
+def test_the_matchers_block_and_feature_cache_hold_every_image_up_to_match_cache_images(small_room_sfm, tmp_path,
+                                                                                      monkeypatch):
+    """A block of 16 pairs kept 16 images' features: pairs reaching back to another pass reloaded them."""
+    import pycolmap
+    from dataclasses import replace
+
+    from image2bim.poses import database
+
+    assert [database.match_block(n, PosesOptions()) for n in (5, 40, 100, 400)] == [16, 40, 100, 100]
+    assert database.match_block(400, PosesOptions(match_cache_images=250)) == 250
+    seen = []
+    real = pycolmap.match_image_pairs
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["pairing_options"].block_size)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pycolmap, "match_image_pairs", spy)
+    for cache in (100, 8):
+        ws = Workspace(tmp_path / f"ws{cache}").create()
+        shutil.copy(small_room_sfm.ws.frames_json, ws.frames_json)
+        estimate_poses(ws, replace(small_room_sfm.options, match_cache_images=cache))
+    assert seen == [len(small_room_sfm.frames.frames), database.MATCH_BLOCK] == [20, 16]
+
+
 @pytest.mark.slow
 def test_unknown_intrinsics_are_refined_from_the_prior(small_room_sfm, tmp_path):
     scene = small_room_sfm.scene.out_dir

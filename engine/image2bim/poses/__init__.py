@@ -91,7 +91,7 @@ def check_options(options: PosesOptions) -> None:
                              f"{', '.join(allowed[:-1])} or {allowed[-1]}")
     for name, low, high in (("max_image_size", 0, 100_000), ("max_num_features", 0, 65_536),
                             ("features_per_megapixel", 1, 100_000), ("min_num_features", 1, 65_536),
-                            ("weak_view_min_inliers", 6, 10_000)):
+                            ("weak_view_min_inliers", 6, 10_000), ("match_cache_images", 1, 100_000)):
         value = getattr(options, name)
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
             raise InputError(f"--{name.replace('_', '-')}: expected an integer {low}..{high}, got {value!r}")
@@ -113,7 +113,7 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     image_dir, names = image_root(frames)
     device = resolve_device(options.device)
     opts = options_dict(options)
-    for no_effect in ("verbose", "feature_threads"):  # they change no result
+    for no_effect in ("verbose", "feature_threads", "match_cache_images"):  # they change no result
         opts.pop(no_effect, None)
     opts["device"] = device  # what "auto" became: a CPU and a GPU run differ
     fingerprint = {

@@ -7,8 +7,11 @@ first, in frame order (``register_images``), so that image ids do not depend on 
 extraction finishes; then the features (OpenCV's in worker processes, ``features.py``, or COLMAP's
 own), then the pairs of ``pairs.py`` are matched and verified by pycolmap.
 
-Matching runs in blocks of ``MATCH_BLOCK`` pairs: pycolmap looks at its cancellation token only
-between blocks, and its default block (1,225 pairs) made a cancelled job run on for 10 s.
+Matching runs in blocks of pairs (``match_block``): pycolmap looks at its cancellation token only
+between blocks, and its default block (1,225 pairs) made a cancelled job run on for 10 s; but its
+feature cache holds only a block's worth of images, so a block of 16 pairs reloaded an image for most
+pairs that reach back to another pass. The block is as many pairs as images, within ``MATCH_BLOCK``
+and ``PosesOptions.match_cache_images``.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ _MATCHING_FIELDS = ("camera", "prior_focal_factor", "matcher", "exhaustive_max",
                     "features_per_megapixel", "min_num_features", "sift_contrast_threshold",
                     "min_pair_similarity")
 MATCH_BLOCK = 16
+"""The fewest pairs per pycolmap matching block (``match_block``)."""
 MATCH_THREADS = 1
 """pycolmap matching workers. With two, the raw matches of some pairs differed between runs of the same
 input (40 frames of the synthetic room, 780 pairs: 2 of 2 runs differed; a 150-frame facade: one pair
@@ -39,8 +43,14 @@ had 1005 or 1003 matches), and so did the model: COLMAP's CPU matcher searches a
 index, which is not repeatable when two workers search at once. With one worker four runs, two of them
 beside two busy processes, gave the same bytes, and matching took 21.8 s against 19.9-24.7 s with two
 (faiss itself spreads a search over the cores). ``cpu_brute_force_matcher`` is exact but took 200 s."""
-"""Pairs per pycolmap matching block: a cancel waits for at most one block (about 1 s of CPU with
-4,096 features per image). The feature cache holds as many images, enough for frame-ordered pairs."""
+
+
+def match_block(images: int, options: PosesOptions) -> int:
+    """Pairs per pycolmap matching block, and so images in its feature cache: one per image, at least
+    ``MATCH_BLOCK`` and at most ``options.match_cache_images``. A cancel waits for one block: about
+    1 s of CPU at 640x480, about 8 s for 100 photos of 12 MP (8,064 features each: 1,431 pairs in
+    15 blocks, 120 s)."""
+    return max(MATCH_BLOCK, min(int(images), int(options.match_cache_images)))
 
 
 @dataclass
@@ -249,7 +259,7 @@ def _match(ws, database, pairs, options, device, token, progress) -> float:
     pairs_file.write_text("".join(f"{a} {b}\n" for a, b in pairs), encoding="utf-8")
     pairing = pycolmap.ImportedPairingOptions()
     pairing.match_list_path = str(pairs_file)
-    pairing.block_size = MATCH_BLOCK
+    pairing.block_size = match_block(len({name for pair in pairs for name in pair}), options)
     progress.update(0.25, None, f"matching {len(pairs)} pairs")
     t = time.perf_counter()
     pycolmap.match_image_pairs(database, matching_options=matching, pairing_options=pairing,
