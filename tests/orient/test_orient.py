@@ -220,6 +220,25 @@ def test_door_edges_read_off_the_masks_of_a_rendered_room(tmp_path):
     assert abs(with_masks.scale_factor * a - 1) < abs(points_only.scale_factor * a - 1)
 
 
+def test_the_door_cue_reads_each_mask_once_and_keeps_no_more_than_its_budget(tmp_path, monkeypatch):
+    """A 12 MP mask is 12 MB: keeping the masks of 100 photos took 1.2 GB. With room to keep none,
+    each view's mask is still read only once for every door and line, and the scale is the same."""
+    from image2bim.orient import door_masks
+
+    ws, a, h = _rendered_room(tmp_path)
+    kept = orient_and_scale(ws, OrientOptions(door_height_m=h)).alignment
+    reads = []
+    real = door_masks.read_mask
+    monkeypatch.setattr(door_masks, "read_mask", lambda ws_, name: reads.append(name) or real(ws_, name))
+    monkeypatch.setattr(door_masks, "MASK_CACHE_BYTES", 0)
+    ws.stage_record("orient").unlink()  # run again, not skipped
+    rerun = orient_and_scale(ws, OrientOptions(door_height_m=h))
+    none_kept = rerun.alignment
+    assert not rerun.skipped
+    assert none_kept.scale_factor == kept.scale_factor and none_kept.scale_method == "door_height"
+    assert len(reads) >= 5 and len(reads) == len(set(reads))
+
+
 def test_a_door_with_a_few_points_is_measured_when_the_masks_read_its_top(tmp_path):
     """Eight door points (a facade's door seen by a distant drone) place the door; the masks measure it.
     From its points alone so few are no door."""

@@ -34,22 +34,43 @@ class Edges(NamedTuple):
     bottom_pixel: float | None
 
 
+MASK_CACHE_BYTES = 256 * 2 ** 20
+"""Masks kept in memory after their first read, in bytes (first come, kept; the rest are read again
+when asked for). Every mask of a 640x480 capture fits; 100 masks of 12 MP took 1.2 GB, the orient
+stage's peak and the run's."""
+
+
+class _MaskCache:
+    """Label masks by view name, kept up to ``MASK_CACHE_BYTES`` (shared by ``MaskViews.rotated``)."""
+
+    def __init__(self, ws: Workspace):
+        self.ws, self.masks, self.nbytes = ws, {}, 0
+
+    def get(self, name: str) -> np.ndarray | None:
+        if name in self.masks:
+            return self.masks[name]
+        mask = read_mask(self.ws, name)
+        size = 0 if mask is None else int(mask.nbytes)
+        if self.nbytes + size <= MASK_CACHE_BYTES:
+            self.masks[name] = mask
+            self.nbytes += size
+        return mask
+
+
 class MaskViews:
     """The label masks with the poses re-expressed in the rotated sfm frame (z up, sfm units)."""
 
-    def __init__(self, ws: Workspace, views: list[View], rot: np.ndarray, _cache: dict | None = None):
+    def __init__(self, ws: Workspace, views: list[View], rot: np.ndarray, _cache: _MaskCache | None = None):
         self.ws = ws
         self.views = [View(v.name, v.intrinsics, Pose(v.pose.R @ rot.T, v.pose.t)) for v in views]
-        self._cache: dict = {} if _cache is None else _cache
+        self._cache = _MaskCache(ws) if _cache is None else _cache
 
     def rotated(self, views: list[View], rot: np.ndarray) -> "MaskViews":
-        """The same masks (read once) with ``views`` (sfm frame) re-expressed in another rotation."""
+        """The same masks (those kept read once) with ``views`` (sfm frame) in another rotation."""
         return MaskViews(self.ws, views, rot, self._cache)
 
     def mask(self, name: str) -> np.ndarray | None:
-        if name not in self._cache:
-            self._cache[name] = read_mask(self.ws, name)
-        return self._cache[name]
+        return self._cache.get(name)
 
     def door_edges(self, door: np.ndarray, walls: np.ndarray, options: OrientOptions) -> "Edges | None":
         """A door's top and bottom edges read off the masks (``Edges``, sfm units), or None.
@@ -63,10 +84,70 @@ class MaskViews:
         border or the end of the line is not an edge. None when fewer than
         ``door_mask_min_edges`` lines show the top edge.
         """
+        return self.doors_edges([door], walls, options)[0]
+
+    def doors_edges(self, doors: list[np.ndarray], walls: np.ndarray, options: OrientOptions) -> list["Edges | None"]:
+        """``door_edges`` of each door, with the views outermost: each mask is read once for every
+        door and line (a 12 MP mask is 12 MB, too many to keep them all)."""
+        setups = [_DoorLines.of(door, walls, options) if self.views else None for door in doors]
+        found: list[dict] = [{} for _ in doors]  # per door: (line, view) -> (top, bottom) reads
+        for vi, v in enumerate(self.views):
+            k = v.intrinsics
+            mask, read = None, False
+            for d, lines in enumerate(setups):
+                if lines is None:
+                    continue
+                zs, mid, step = lines.zs, lines.mid, lines.step
+                for li, (line, plane) in enumerate(lines.lines):
+                    uv, depth = project(line, v.intrinsics, v.pose)
+                    inside = (depth > 0) & (uv[:, 0] >= 1) & (uv[:, 1] >= 1) & (uv[:, 0] < k.width - 1) & \
+                        (uv[:, 1] < k.height - 1)
+                    if not inside[mid]:
+                        continue
+                    if not read:
+                        mask, read = self.mask(v.name), True
+                    if mask is None or mask.shape != (k.height, k.width):
+                        break
+                    label = np.zeros(len(zs), np.int16) - 1  # -1: outside the image
+                    label[inside] = mask[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
+                    if label[mid] != DOOR:
+                        continue
+                    # The run of door labels through the middle; its end is an edge only where the
+                    # line goes on in the image with another label.
+                    up = np.nonzero(label[mid:] != DOOR)[0]
+                    # sfm units per pixel along the line here: a far view's edge is coarser.
+                    px = float(np.linalg.norm(uv[min(mid + 1, len(zs) - 1)] - uv[mid - 1])) / (2.0 * step)
+                    top = bottom = None
+                    if plane == lines.face and len(up) and label[mid + up[0]] >= 0:
+                        top = (zs[mid + up[0]] - 0.5 * step, 1.0 / max(px, 1e-12))
+                    down = np.nonzero(label[:mid][::-1] != DOOR)[0]
+                    if plane == lines.leaf and len(down) and label[mid - 1 - down[0]] >= 0:
+                        bottom = (zs[mid - 1 - down[0]] + 0.5 * step, 1.0 / max(px, 1e-12))
+                    if top is not None or bottom is not None:
+                        found[d][(li, vi)] = (top, bottom)
+                if mask is None and read:
+                    break
+        return [None if lines is None else _edges(found[d], self.views, options)
+                for d, lines in enumerate(setups)]
+
+
+class _DoorLines(NamedTuple):
+    """The vertical lines across one door that the views are read along (rotated sfm frame)."""
+
+    lines: list[tuple[np.ndarray, float]]
+    """(points along the line (len(zs), 3), the across-offset of its plane: ``face`` or ``leaf``)."""
+    zs: np.ndarray
+    mid: int
+    step: float
+    face: float
+    leaf: float
+
+    @staticmethod
+    def of(door: np.ndarray, walls: np.ndarray, options: OrientOptions) -> "_DoorLines | None":
         z = door[:, 2]
         lo, hi = np.percentile(z, [options.door_rough_trim_pct, 100.0 - options.door_rough_trim_pct])
         rough = hi - lo
-        if rough <= 0 or not self.views:
+        if rough <= 0:
             return None
         frame = DoorFrame.of(door, options.door_span_trim_pct)
         centre, along, across, u0, u1 = frame.centre, frame.along, frame.across, frame.u0, frame.u1
@@ -78,48 +159,34 @@ class MaskViews:
         step = rough / options.door_mask_line_steps
         zs = np.arange(lo - 0.5 * rough, hi + 0.5 * rough, step)
         mid = int(np.argmin(np.abs(zs - 0.5 * (lo + hi))))
-        tops, bottoms = {}, {}  # view name -> that view's edge heights along the lines
         # The top is read on the wall face, the bottom on the leaf's own plane (its points): a leaf
         # set back into the wall leaves floor between the face and the leaf, which a view from
         # above sees through the face-plane line's foot, so there the run of door pixels ends high.
         inset = options.door_mask_line_inset * (u1 - u0)
-        lines = [(uc, plane) for uc in np.linspace(u0 + inset, u1 - inset, options.door_mask_lines)
-                 for plane in dict.fromkeys((face, leaf))]
-        for uc, plane in lines:
-            xy = centre + along * uc + across * plane
-            line = np.column_stack([np.full(len(zs), xy[0]), np.full(len(zs), xy[1]), zs])
-            for v in self.views:
-                uv, depth = project(line, v.intrinsics, v.pose)
-                k = v.intrinsics
-                inside = (depth > 0) & (uv[:, 0] >= 1) & (uv[:, 1] >= 1) & (uv[:, 0] < k.width - 1) & \
-                    (uv[:, 1] < k.height - 1)
-                if not inside[mid]:
-                    continue
-                mask = self.mask(v.name)
-                if mask is None or mask.shape != (k.height, k.width):
-                    continue
-                label = np.zeros(len(zs), np.int16) - 1  # -1: outside the image
-                label[inside] = mask[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
-                if label[mid] != DOOR:
-                    continue
-                # The run of door labels through the middle; its end is an edge only where the
-                # line goes on in the image with another label.
-                up = np.nonzero(label[mid:] != DOOR)[0]
-                # sfm units per pixel along the line here: a far view's edge is coarser.
-                px = float(np.linalg.norm(uv[min(mid + 1, len(zs) - 1)] - uv[mid - 1])) / (2.0 * step)
-                if plane == face and len(up) and label[mid + up[0]] >= 0:
-                    tops.setdefault(v.name, []).append((zs[mid + up[0]] - 0.5 * step, 1.0 / max(px, 1e-12)))
-                down = np.nonzero(label[:mid][::-1] != DOOR)[0]
-                if plane == leaf and len(down) and label[mid - 1 - down[0]] >= 0:
-                    bottoms.setdefault(v.name, []).append((zs[mid - 1 - down[0]] + 0.5 * step,
-                                                           1.0 / max(px, 1e-12)))
-        top = robust_edge(tops, options)
-        if top is None:
-            return None
-        bottom = robust_edge(bottoms, options)
-        if bottom is None:
-            return Edges(top[0], top[1], None, None, _pixel(tops), None)
-        return Edges(top[0], top[1], bottom[0], bottom[1], _pixel(tops), _pixel(bottoms))
+        lines = []
+        for uc in np.linspace(u0 + inset, u1 - inset, options.door_mask_lines):
+            for plane in dict.fromkeys((face, leaf)):
+                xy = centre + along * uc + across * plane
+                lines.append((np.column_stack([np.full(len(zs), xy[0]), np.full(len(zs), xy[1]), zs]), plane))
+        return _DoorLines(lines, zs, mid, step, face, leaf)
+
+
+def _edges(found: dict, views: list[View], options: OrientOptions) -> "Edges | None":
+    """``Edges`` from the reads of one door, in the order line by line, then view by view."""
+    tops, bottoms = {}, {}  # view name -> that view's edge heights along the lines
+    for li, vi in sorted(found):
+        top, bottom = found[(li, vi)]
+        if top is not None:
+            tops.setdefault(views[vi].name, []).append(top)
+        if bottom is not None:
+            bottoms.setdefault(views[vi].name, []).append(bottom)
+    top = robust_edge(tops, options)
+    if top is None:
+        return None
+    bottom = robust_edge(bottoms, options)
+    if bottom is None:
+        return Edges(top[0], top[1], None, None, _pixel(tops), None)
+    return Edges(top[0], top[1], bottom[0], bottom[1], _pixel(tops), _pixel(bottoms))
 
 
 def _pixel(per_view: dict) -> float:

@@ -104,12 +104,12 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
                                            min_points=options.door_core_points))
     walls, floor = pts_r[labels == WALL], pts_r[labels == FLOOR]
     doors: list[tuple[np.ndarray, DoorMeasure]] = []
-    for g in range(groups.max() + 1 if len(groups) else 0):
-        member = door_r[groups == g]
+    members = [door_r[groups == g] for g in range(groups.max() + 1 if len(groups) else 0)]
+    members = [m for m in members if len(m) >= least]
+    # All doors at once: each mask is read once for them all.
+    read = masks.doors_edges(members, walls, options) if masks is not None else [None] * len(members)
+    for member, edges in zip(members, read):
         few = len(member) < options.door_min_points
-        if len(member) < least:
-            continue
-        edges = masks.door_edges(member, walls, options) if masks is not None else None
         if few and edges is None:  # too few points to measure it from them alone
             continue
         m = one_door(member, walls, floor, floor_z, options, edges)
