@@ -163,7 +163,24 @@ def result_summary(result) -> str:
     images = (f"{src['registered_images']}/{src['image_count']} images registered" if src["image_count"]
               else "a point cloud alone")
     return (f"walls {len(doc['walls'])}, windows {len(doc['windows'])}, doors {len(doc['doors'])}; {images}; "
-            f"backend {result.backend}\n" + scale_lines(result.workspace) + f"\nbim.json: {result.bim_json}")
+            f"backend {result.backend}\n" + pose_warnings(result.workspace) + scale_lines(result.workspace)
+            + f"\nbim.json: {result.bim_json}")
+
+
+def pose_warnings(ws) -> str:
+    """A line naming the strongly matched photo pairs the model contradicts (``poses.consistency``),
+    each ending in a newline; empty when there are none."""
+    from ..stages import read_record
+
+    record = read_record(ws, "poses") or {}
+    pairs = record.get("counts", {}).get("contradicted_pairs") or []
+    if not pairs:
+        return ""
+    worst = ", ".join(f"{p['frames'][0]} / {p['frames'][1]} ({p['off_deg']:.0f} deg, {p['inliers']} inliers)"
+                      for p in pairs[:3])
+    return (f"WARNING: the camera poses contradict {len(pairs)} strongly matched photo pair(s): {worst}; "
+            "part of the model may be placed wrongly there (take more photos where the walk passes "
+            "between them; report.json, stages: poses)\n")
 
 
 def scale_lines(ws) -> str:

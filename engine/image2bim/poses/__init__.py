@@ -23,7 +23,9 @@ point at the image centre; bundle adjustment refines focal length and the radial
 small and for the synthetic scenes 0; ``artifacts.sfm.load_reconstruction`` for exact projections).
 
 The package: ``database.py`` (cameras, images, features and matches into the COLMAP database),
-``pairs.py`` (which pairs to match), ``mapping.py`` (incremental mapping and the model's views).
+``pairs.py`` (which pairs to match), ``mapping.py`` (incremental mapping and the model's views),
+``consistency.py`` (strongly matched pairs the model contradicts: ``contradicted_pairs`` in the
+record, where a block of frames may be placed wrongly).
 
 Runs repeat bit for bit (same input, same machine, any ``feature_threads``): the cameras, rigs,
 frames and images are written into the database in frame order before pycolmap extracts, so image
@@ -55,6 +57,7 @@ from ..options import PosesOptions
 from ..progress import Progress
 from ..stages import file_signature, is_fresh, options_dict, read_record, record_stage
 from ..workspace import Workspace
+from .consistency import contradicted_pairs
 from .database import common_folder, features_and_matches, image_root, resolve_device
 from .mapping import cancel_watch, colmap_log, incremental_map, view_of, write_model
 
@@ -91,12 +94,15 @@ def check_options(options: PosesOptions) -> None:
                              f"{', '.join(allowed[:-1])} or {allowed[-1]}")
     for name, low, high in (("max_image_size", 0, 100_000), ("max_num_features", 0, 65_536),
                             ("features_per_megapixel", 1, 100_000), ("min_num_features", 1, 65_536),
-                            ("weak_view_min_inliers", 6, 10_000), ("match_cache_images", 1, 100_000)):
+                            ("weak_view_min_inliers", 6, 10_000), ("match_cache_images", 1, 100_000),
+                            ("check_min_inliers", 1, 1_000_000)):
         value = getattr(options, name)
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
             raise InputError(f"--{name.replace('_', '-')}: expected an integer {low}..{high}, got {value!r}")
     if 0 < options.max_image_size < 64:
         raise InputError(f"--max-image-size: {options.max_image_size} px is too small for features (0: full size)")
+    if not 0.0 < options.check_max_rotation_deg <= 180.0:
+        raise InputError(f"poses: check_max_rotation_deg must be in (0, 180], got {options.check_max_rotation_deg!r}")
     if not 0.0 <= options.min_pair_similarity <= 1.0 or not 0.0 < options.sift_contrast_threshold < 1.0:
         raise InputError("poses: min_pair_similarity must be in 0..1 and sift_contrast_threshold in (0, 1)")
 
@@ -165,6 +171,9 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     placed = {v.name for v in views}
     unregistered = [f.name for f in frames if f.name not in placed]
 
+    # Checked before anything is written: the record names pairs the model contradicts (it changes nothing).
+    contradicted = contradicted_pairs(match.database, rec, name_of, options.check_min_inliers,
+                                      options.check_max_rotation_deg)
     write_model(ws, rec)
     write_views(ws, views, distortion)
     seconds = time.perf_counter() - t0
@@ -176,6 +185,7 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
               "feature_size": match.feature_size, "features_per_image": match.features_per_image,
               "feature_workers": match.workers, "pairs_tried": match.pairs_tried,
               "pairs_verified": match.pairs_verified, "pairs_skipped": match.pairs_skipped,
+              "contradicted_pairs": contradicted,
               "registered_first_pass": mapped.first_pass, "registered_second_pass": mapped.second_pass,
               "seconds_extraction": 0.0 if match.reused else round(match.extraction_seconds, 4),
               "seconds_matching": 0.0 if match.reused else round(match.matching_seconds, 4),
