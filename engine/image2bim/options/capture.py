@@ -145,7 +145,7 @@ class PosesOptions:
     check_max_rotation_deg: float = 5.0
     """Such a pair whose own geometry turns its cameras more than this from the model's is named in the
     stage record (``contradicted_pairs``) and the run's last lines: a mis-registered apartment's pair was
-    82 degrees off, five good runs' worst 1.9 degrees."""
+    82 degrees off, four good runs' worst 1.9 degrees."""
     match_cache_images: int = 100
     """Images whose features pycolmap's matcher holds in memory at once (about 3 MB each at 8,064
     features): its cache is as large as its block of pairs, and a pair whose image has left the cache
