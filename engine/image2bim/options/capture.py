@@ -142,10 +142,12 @@ class PosesOptions:
     approximate faiss search uses every core by itself): see ``poses.database.MATCH_THREADS``."""
     check_min_inliers: int = 100
     """Pairs of at least this many inliers are checked against the model (``poses.consistency``)."""
-    check_max_rotation_deg: float = 5.0
+    check_max_rotation_deg: float = 15.0
     """Such a pair whose own geometry turns its cameras more than this from the model's is named in the
-    stage record (``contradicted_pairs``) and the run's last lines: a mis-registered apartment's pair was
-    82 degrees off, four good runs' worst 1.9 degrees."""
+    stage record (``contradicted_pairs``) and the run's last lines: a mis-registered apartment's pairs
+    were 74-82 degrees off; four good rendered runs' worst 1.9 degrees, and the 11 real Sceaux photos'
+    (a sound model, reprojection about 1 px) 4.4 degrees: real lenses and 2,000 px put even a good
+    pair's essential matrix a few degrees off."""
     match_cache_images: int = 100
     """Images whose features pycolmap's matcher holds in memory at once (about 3 MB each at 8,064
     features): its cache is as large as its block of pairs, and a pair whose image has left the cache

@@ -8,7 +8,7 @@ frames against their neighbours by tens of degrees while the pair's own geometry
 unseen apartment (seed 31) the pair frame_0010/frame_0011, 719 inliers, was 82 degrees off, and the room
 those frames see came out rotated (footprint IoU 0.53); on four good runs (a 100-photo facade, two
 rooms, apartment seed 5; 65-178 pairs of at least 100 inliers each) no such pair was more than 1.9
-degrees off.
+degrees off, and on the 11 real Sceaux photos (43 such pairs) 4.4 degrees.
 ``contradicted_pairs`` lists them for the stage record and the run's last lines; it changes nothing.
 """
 
