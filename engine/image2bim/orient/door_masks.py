@@ -93,42 +93,47 @@ class MaskViews:
         found: list[dict] = [{} for _ in doors]  # per door: (line, view) -> (top, bottom) reads
         for vi, v in enumerate(self.views):
             k = v.intrinsics
-            mask, read = None, False
+            seen = []  # (door, line, its pixels, which are inside) whose middle this view sees
             for d, lines in enumerate(setups):
-                if lines is None:
-                    continue
-                zs, mid, step = lines.zs, lines.mid, lines.step
-                for li, (line, plane) in enumerate(lines.lines):
-                    uv, depth = project(line, v.intrinsics, v.pose)
+                for li, (line, _) in enumerate(lines.lines if lines is not None else []):
+                    uv, depth = project(line, k, v.pose)
                     inside = (depth > 0) & (uv[:, 0] >= 1) & (uv[:, 1] >= 1) & (uv[:, 0] < k.width - 1) & \
                         (uv[:, 1] < k.height - 1)
-                    if not inside[mid]:
-                        continue
-                    if not read:
-                        mask, read = self.mask(v.name), True
-                    if mask is None or mask.shape != (k.height, k.width):
-                        break
-                    label = np.zeros(len(zs), np.int16) - 1  # -1: outside the image
-                    label[inside] = mask[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
-                    if label[mid] != DOOR:
-                        continue
-                    # The run of door labels through the middle; its end is an edge only where the
-                    # line goes on in the image with another label.
-                    up = np.nonzero(label[mid:] != DOOR)[0]
-                    # sfm units per pixel along the line here: a far view's edge is coarser.
-                    px = float(np.linalg.norm(uv[min(mid + 1, len(zs) - 1)] - uv[mid - 1])) / (2.0 * step)
-                    top = bottom = None
-                    if plane == lines.face and len(up) and label[mid + up[0]] >= 0:
-                        top = (zs[mid + up[0]] - 0.5 * step, 1.0 / max(px, 1e-12))
-                    down = np.nonzero(label[:mid][::-1] != DOOR)[0]
-                    if plane == lines.leaf and len(down) and label[mid - 1 - down[0]] >= 0:
-                        bottom = (zs[mid - 1 - down[0]] + 0.5 * step, 1.0 / max(px, 1e-12))
-                    if top is not None or bottom is not None:
-                        found[d][(li, vi)] = (top, bottom)
-                if mask is None and read:
-                    break
+                    if inside[lines.mid]:
+                        seen.append((d, li, uv, inside))
+            if not seen:
+                continue
+            mask = self.mask(v.name)
+            if mask is None or mask.shape != (k.height, k.width):
+                continue
+            for d, li, uv, inside in seen:
+                read = _line_edges(mask, uv, inside, setups[d], setups[d].lines[li][1])
+                if read is not None:
+                    found[d][(li, vi)] = read
         return [None if lines is None else _edges(found[d], self.views, options)
                 for d, lines in enumerate(setups)]
+
+
+def _line_edges(mask: np.ndarray, uv: np.ndarray, inside: np.ndarray, lines: "_DoorLines", plane: float):
+    """One view's reads along one line: (top, bottom), each (height, 1 / pixel size) or None; None
+    when the line's middle is not on the door or neither end is an edge."""
+    zs, mid, step = lines.zs, lines.mid, lines.step
+    label = np.zeros(len(zs), np.int16) - 1  # -1: outside the image
+    label[inside] = mask[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
+    if label[mid] != DOOR:
+        return None
+    # The run of door labels through the middle; its end is an edge only where the line goes on in
+    # the image with another label.
+    up = np.nonzero(label[mid:] != DOOR)[0]
+    # sfm units per pixel along the line here: a far view's edge is coarser.
+    px = float(np.linalg.norm(uv[min(mid + 1, len(zs) - 1)] - uv[mid - 1])) / (2.0 * step)
+    top = bottom = None
+    if plane == lines.face and len(up) and label[mid + up[0]] >= 0:
+        top = (zs[mid + up[0]] - 0.5 * step, 1.0 / max(px, 1e-12))
+    down = np.nonzero(label[:mid][::-1] != DOOR)[0]
+    if plane == lines.leaf and len(down) and label[mid - 1 - down[0]] >= 0:
+        bottom = (zs[mid - 1 - down[0]] + 0.5 * step, 1.0 / max(px, 1e-12))
+    return None if top is None and bottom is None else (top, bottom)
 
 
 class _DoorLines(NamedTuple):
