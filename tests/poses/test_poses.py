@@ -176,49 +176,49 @@ def test_a_rerun_with_other_thread_counts_is_bit_identical(small_room_sfm, tmp_p
             assert (ws.sfm / "0" / name).read_bytes() == (first.sfm / "0" / name).read_bytes(), name
 
 
-def test_matching_runs_one_pycolmap_worker_whatever_the_thread_option(small_room_sfm, tmp_path, monkeypatch):
-    """Two workers searching COLMAP's approximate faiss index gave other raw matches from run to run."""
+def _matching_calls(monkeypatch, read):
+    """``read(kwargs)`` of every ``pycolmap.match_image_pairs`` call from now on (the calls still run)."""
     import pycolmap
-    from dataclasses import replace
-
-    from image2bim.poses import database
 
     seen = []
     real = pycolmap.match_image_pairs
 
     def spy(*args, **kwargs):
-        seen.append(kwargs["matching_options"].num_threads)
+        seen.append(read(kwargs))
         return real(*args, **kwargs)
 
     monkeypatch.setattr(pycolmap, "match_image_pairs", spy)
-    ws = Workspace(tmp_path / "ws").create()
+    return seen
+
+
+def _poses_again(small_room_sfm, root, **changes):
+    """The small room's poses stage run afresh in ``root`` with ``changes`` to its options."""
+    from dataclasses import replace
+
+    ws = Workspace(root).create()
     shutil.copy(small_room_sfm.ws.frames_json, ws.frames_json)
-    estimate_poses(ws, replace(small_room_sfm.options, feature_threads=2))
+    return estimate_poses(ws, replace(small_room_sfm.options, **changes))
+
+
+def test_matching_runs_one_pycolmap_worker_whatever_the_thread_option(small_room_sfm, tmp_path, monkeypatch):
+    """Two workers searching COLMAP's approximate faiss index gave other raw matches from run to run."""
+    from image2bim.poses import database
+
+    seen = _matching_calls(monkeypatch, lambda kw: kw["matching_options"].num_threads)
+    _poses_again(small_room_sfm, tmp_path / "ws", feature_threads=2)
     assert seen == [database.MATCH_THREADS] == [1]
 
 
 def test_the_matchers_block_and_feature_cache_hold_every_image_up_to_match_cache_images(small_room_sfm, tmp_path,
                                                                                       monkeypatch):
     """A block of 16 pairs kept 16 images' features: pairs reaching back to another pass reloaded them."""
-    import pycolmap
-    from dataclasses import replace
-
     from image2bim.poses import database
 
     assert [database.match_block(n, PosesOptions()) for n in (5, 40, 100, 400)] == [16, 40, 100, 100]
     assert database.match_block(400, PosesOptions(match_cache_images=250)) == 250
-    seen = []
-    real = pycolmap.match_image_pairs
-
-    def spy(*args, **kwargs):
-        seen.append(kwargs["pairing_options"].block_size)
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(pycolmap, "match_image_pairs", spy)
+    seen = _matching_calls(monkeypatch, lambda kw: kw["pairing_options"].block_size)
     for cache in (100, 8):
-        ws = Workspace(tmp_path / f"ws{cache}").create()
-        shutil.copy(small_room_sfm.ws.frames_json, ws.frames_json)
-        estimate_poses(ws, replace(small_room_sfm.options, match_cache_images=cache))
+        _poses_again(small_room_sfm, tmp_path / f"ws{cache}", match_cache_images=cache)
     assert seen == [len(small_room_sfm.frames.frames), database.MATCH_BLOCK] == [20, 16]
 
 
