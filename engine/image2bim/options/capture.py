@@ -153,7 +153,7 @@ class PosesOptions:
     features): its cache is as large as its block of pairs, and a pair whose image has left the cache
     loads it again. The matches do not depend on it. On 100 photos of 12 MP (1,431 pairs) a cache of 16
     images took 211 s to match, 48 took 139 s and 100 took 120 s, with byte-identical matches; the
-    matching process peaked at 0.21, 0.28 and 0.46 GB. A cancel waits for one block (``MATCH_BLOCK``
+    matching process peaked at 0.22, 0.29 and 0.47 GB. A cancel waits for one block (``MATCH_BLOCK``
     pairs at least, as many as the images up to this)."""
     seed: int = 0
     """Random seed for pycolmap's RANSAC and mapping."""
