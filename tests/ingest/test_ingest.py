@@ -193,6 +193,27 @@ def test_las_and_laz_carry_colours_and_a_label_field(tmp_path):
         np.testing.assert_allclose(chunk.points, pts, atol=1e-4)
 
 
+def test_a_scan_without_colours_is_drawn_by_its_intensity_and_cannot_take_a_palette(tmp_path):
+    pts, _ = box_room(spacing=0.05)
+    inten = np.where(pts[:, 2] < 0.01, 30000, 3000).astype(np.uint16)  # the floor returns brighter
+    data = np.empty(len(pts), [("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("intensity", "<u2")])
+    data["x"], data["y"], data["z"] = pts.T
+    data["intensity"] = inten
+    header = ("ply\nformat binary_little_endian 1.0\n" f"element vertex {len(pts)}\n"
+              + "".join(f"property float {a}\n" for a in "xyz") + "property ushort intensity\nend_header\n")
+    (tmp_path / "grey.ply").write_bytes(header.encode() + data.tobytes())
+    ws = Workspace(tmp_path / "ws").create()
+    ingest_cloud(ws, tmp_path / "grey.ply", IngestOptions(voxel_m=0.05), views=False)
+    cloud = read_cloud(ws.cloud)
+    assert read_record(ws, "cloud")["counts"]["colours_from"] == "intensity"
+    z = cloud.points[:, 2] + read_record(ws, "cloud")["counts"]["origin"][2]
+    assert np.mean(cloud.colors[cloud.labels == FLOOR, 0] == 255) > 0.9  # a few voxels share wall points
+    assert np.all(cloud.colors[z > 0.1] == 0) and np.all(cloud.colors[:, 0] == cloud.colors[:, 1])
+    with pytest.raises(InputError, match=r"grey\.ply: --label-format paper-interior reads the labels from colours"):
+        ingest_cloud(Workspace(tmp_path / "ws2").create(), tmp_path / "grey.ply",
+                     IngestOptions(label_format="paper-interior"), views=False)
+
+
 def test_pcd_and_xyz_come_through_open3d(tmp_path):
     import open3d as o3d
 

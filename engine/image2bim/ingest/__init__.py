@@ -5,7 +5,8 @@
 ``options.voxel_m`` voxels as they come (``voxels.py``), so a 20 M point scan is never held at full
 density; more than ``max_points`` voxels coarsen the grid once. A cloud in an arbitrary frame with
 ``--scale`` (``options.scale`` metres per unit) has every length option read in its units. Several scans of one E57 are merged
-by their poses. Labels: a ``label`` field of class ids is kept (majority per voxel); else colours
+by their poses. A cloud without colours is drawn by its intensity (grey levels, when the file has
+one: most laser scans without a camera). Labels: a ``label`` field of class ids is kept (majority per voxel); else colours
 through a palette (``options.label_format``, as for masks); else geometry (``geometry.py``:
 floor and ceiling from horizontal planes and the height histogram, walls from long tall vertical
 planes, the rest background; the cloud must then be z up, as scanners level themselves).
@@ -42,7 +43,7 @@ from .external import labels_from_colours
 from .geometry import label_by_geometry
 from .readers import FORMATS, open_source
 from .stations import exterior_stations, station_views
-from .voxels import VoxelGrid, coarsen
+from .voxels import VoxelGrid, coarsen, grey_from_intensity
 
 STAGE = "cloud"
 MAX_CLASS_ID = max(CLASS_NAMES)
@@ -105,17 +106,22 @@ def ingest_cloud(ws: Workspace, path, options: IngestOptions = IngestOptions(), 
             raise InputError(f"{path}: label values {int(labels.min())}..{int(labels.max())}, "
                              f"but class ids are 0..{MAX_CLASS_ID}")
         sub = (lambda a: None if a is None else a[finite])
-        grid.add(pts[finite], sub(chunk.colors), sub(labels), sub(chunk.confidence))
+        grid.add(pts[finite], sub(chunk.colors), sub(labels), sub(chunk.confidence),
+                 intensity=None if src.has_colors else sub(chunk.intensity))
         progress.update(0.6 * (grid.points_read + dropped) / src.count if src.count else 0.3,
                         message=f"read {grid.points_read + dropped:,} points")
     if len(grid) == 0:
         raise InputError(f"{path}: the point cloud has no points" + (f" ({dropped} NaN or infinite)" if dropped else ""))
     pts, cols, labels, conf, counts = grid.result()
+    colours_from = "file" if src.has_colors else "none"
+    if not src.has_colors and grid.with_intensity:
+        cols, colours_from = grey_from_intensity(grid.mean_intensity()), "intensity"
+    points_read, origin = grid.points_read, grid.origin.copy()
+    del grid  # its table is as large as the result again, and coarsening needs as much once more
     voxel = options.voxel_m
     if len(pts) > options.max_points:
         voxel = options.voxel_m * math.sqrt(len(pts) / options.max_points) * 1.05
         pts, cols, labels, conf, counts = coarsen(pts, cols, labels, conf, counts, voxel, src.has_labels)
-    origin = grid.origin.copy()
     pts = pts - origin
     stations = [np.asarray(s, float) * factor - origin for s in src.stations]
     messages = [f"{dropped} points with NaN or infinite coordinates were left out"] if dropped else []
@@ -126,6 +132,9 @@ def ingest_cloud(ws: Workspace, path, options: IngestOptions = IngestOptions(), 
         source = "property"
     else:
         palette = palette_for(options.label_format)
+        if palette is not None and not src.has_colors:
+            raise InputError(f"{path}: --label-format {options.label_format} reads the labels from colours, "
+                             "but the cloud has none")
         if palette is not None:
             labels, conf = labels_from_colours(cols, palette, options.palette_tolerance)
             source = "palette"
@@ -159,13 +168,13 @@ def ingest_cloud(ws: Workspace, path, options: IngestOptions = IngestOptions(), 
     label_counts = {CLASS_NAMES[c]: int(np.sum(labels == c)) for c in sorted(CLASS_NAMES)}
     seconds = time.perf_counter() - t0
     record_stage(ws, STAGE, stamp, outputs, seconds,
-                 {"points_read": int(grid.points_read), "points": len(pts),
+                 {"points_read": int(points_read), "points": len(pts),
                   "voxel_m": round(voxel * metres_per_unit, 6),
-                  "labels_from": source, "labels": label_counts, "stations": len(stations),
+                  "labels_from": source, "colours_from": colours_from, "labels": label_counts, "stations": len(stations),
                   "origin": origin.tolist(), "units": options.units, "source": str(path),
                   "format": src.kind, "messages": messages, "cloud": file_signature(ws.cloud)})
     progress.update(1.0, message=f"{len(pts):,} points ({source} labels)")
-    return IngestResult(int(grid.points_read), len(pts), voxel * metres_per_unit, source, label_counts,
+    return IngestResult(int(points_read), len(pts), voxel * metres_per_unit, source, label_counts,
                         len(stations), messages, False, seconds)
 
 

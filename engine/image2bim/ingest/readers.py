@@ -7,7 +7,8 @@ frame and units. A file a reader cannot open, or one whose format is not listed,
 ``InputError`` naming it; a missing optional library is one too, naming the extra to install.
 
 Labels: a PLY or LAS ``label`` field holds class ids (``labels.py``); E57 has no such field.
-Colours become uint8 (LAS and E57 may store 16 bits); intensity is carried but not yet used.
+Colours become uint8 (LAS and E57 may store 16 bits); intensity is carried, and the
+cloud stage draws a cloud without colours by it.
 """
 
 from __future__ import annotations

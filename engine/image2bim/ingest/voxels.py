@@ -2,8 +2,9 @@
 running table, so a 20 M point scan never sits in memory at full density.
 
 A voxel keeps the sum of its points (its centroid: averaging several returns also averages their
-noise), of their colours, its point count and, when the source has labels, the confidence-weighted
-votes per class (the label is the winner, the confidence its share of the votes).
+noise), of their colours, its point count, when the source has labels the confidence-weighted
+votes per class (the label is the winner, the confidence its share of the votes), and when it has
+intensities their sum (``mean_intensity``: a scan without colours is drawn by its intensity).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ class VoxelTable:
     colour_sums: np.ndarray  # (m, 3) float64
     counts: np.ndarray  # (m,) float64
     votes: np.ndarray | None  # (m, N_CLASSES) float64 or None
+    intensity_sums: np.ndarray | None = None  # (m,) float64 or None
 
 
 class VoxelGrid:
@@ -42,10 +44,20 @@ class VoxelGrid:
         self.table: VoxelTable | None = None
         self.points_read = 0
         self.what = what
+        self.with_intensity = False
 
-    def add(self, points: np.ndarray, colors=None, labels=None, confidence=None, weights=None) -> None:
+    def add(self, points: np.ndarray, colors=None, labels=None, confidence=None, weights=None,
+            intensity=None) -> None:
+        """``intensity`` (n,) in the file's own units, or None. A voxel's mean is only over all its
+        points, so one chunk without intensity (an E57 scan without the field) drops it for all."""
         if len(points) == 0:
             return
+        if self.table is None:
+            self.with_intensity = intensity is not None
+        elif self.with_intensity and intensity is None:
+            self.with_intensity, self.table.intensity_sums = False, None
+        if not self.with_intensity:
+            intensity = None
         if self.origin is None:
             # Georeferenced files (UTM: millions of metres) keep their precision relative to this.
             self.origin = np.floor(points.min(axis=0))
@@ -63,7 +75,8 @@ class VoxelGrid:
             conf = np.ones(len(points)) if confidence is None else np.asarray(confidence, float)
             votes = np.zeros((len(points), N_CLASSES))
             votes[np.arange(len(points)), lab] = conf * w
-        part = _reduce(keys, rel * w[:, None], cols * w[:, None], w, votes)
+        inten = None if intensity is None else np.asarray(intensity, float) * w
+        part = _reduce(keys, rel * w[:, None], cols * w[:, None], w, votes, inten)
         self.points_read += len(points)
         self.table = part if self.table is None else _merge(self.table, part)
 
@@ -84,8 +97,23 @@ class VoxelGrid:
         conf = (t.votes[np.arange(len(lab)), lab] / total).astype(np.float32)
         return pts, cols, lab.astype(np.uint8), conf, t.counts
 
+    def mean_intensity(self) -> np.ndarray | None:
+        """(m,) each voxel's mean intensity in the file's units, in ``result()``'s order; None when the
+        source has none."""
+        t = self.table
+        return None if t is None or t.intensity_sums is None else t.intensity_sums / t.counts
 
-def _reduce(keys, sums, colour_sums, counts, votes) -> VoxelTable:
+
+def grey_from_intensity(intensity: np.ndarray) -> np.ndarray:
+    """(m, 3) uint8 grey levels: intensity units differ by scanner and format (0-1, 0-255, 0-65535,
+    or signed), so the 1st to 99th percentile of the voxels' values is stretched over 0-255, as a
+    scan viewer draws a cloud without colours."""
+    lo, hi = np.percentile(intensity, [1.0, 99.0]) if len(intensity) else (0.0, 1.0)
+    grey = np.clip((intensity - lo) / max(hi - lo, 1e-12) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    return np.repeat(grey[:, None], 3, axis=1)
+
+
+def _reduce(keys, sums, colour_sums, counts, votes, intensity=None) -> VoxelTable:
     uniq, inv = np.unique(keys, return_inverse=True)
     m = len(uniq)
 
@@ -96,7 +124,8 @@ def _reduce(keys, sums, colour_sums, counts, votes) -> VoxelTable:
         return out
 
     return VoxelTable(uniq, acc(sums), acc(colour_sums), np.bincount(inv, weights=counts, minlength=m),
-                      None if votes is None else acc(votes))
+                      None if votes is None else acc(votes),
+                      None if intensity is None else np.bincount(inv, weights=intensity, minlength=m))
 
 
 def _merge(table: VoxelTable, part: VoxelTable) -> VoxelTable:
@@ -113,6 +142,8 @@ def _merge(table: VoxelTable, part: VoxelTable) -> VoxelTable:
     table.counts[at] += part.counts[hit]
     if table.votes is not None:
         table.votes[at] += part.votes[hit]
+    if table.intensity_sums is not None:
+        table.intensity_sums[at] += part.intensity_sums[hit]
     new = ~hit
     if not new.any():
         return table
@@ -126,13 +157,23 @@ def _merge(table: VoxelTable, part: VoxelTable) -> VoxelTable:
         out[to_old], out[to_new] = old, add[new]
         return out
 
-    return VoxelTable(woven(table.keys, part.keys), woven(table.sums, part.sums),
-                      woven(table.colour_sums, part.colour_sums), woven(table.counts, part.counts),
-                      None if table.votes is None else woven(table.votes, part.votes))
+    # One column at a time, each old one let go as its new one is made: the table is held about
+    # once, not twice (on a 9 M point facade scan the copy of the whole table was the stage's peak).
+    for name in ("keys", "sums", "colour_sums", "counts", "votes", "intensity_sums"):
+        if getattr(table, name) is not None:
+            setattr(table, name, woven(getattr(table, name), getattr(part, name)))
+    return table
 
 
-def coarsen(points, colors, labels, confidence, counts, size: float, labelled: bool):
-    """The voxels again on a coarser grid (``max_points``): weighted by their point counts."""
+def coarsen(points, colors, labels, confidence, counts, size: float, labelled: bool, chunk: int = 1_000_000):
+    """The voxels again on a coarser grid (``max_points``): weighted by their point counts, added
+    ``chunk`` at a time as a file is read (all at once, the temporaries of millions of voxels were
+    the ingest stage's peak)."""
     grid = VoxelGrid(size, labelled)
-    grid.add(points, colors, labels if labelled else None, confidence if labelled else None, weights=counts)
+    if len(points):
+        grid.origin = np.floor(points.min(axis=0))  # all of them, as one pass would: the same voxels
+    for s in range(0, len(points), chunk):
+        part = slice(s, s + chunk)
+        grid.add(points[part], colors[part], labels[part] if labelled else None,
+                 confidence[part] if labelled else None, weights=counts[part])
     return grid.result()
