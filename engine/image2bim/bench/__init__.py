@@ -2,7 +2,7 @@
 
 The bench measures what unit tests must not: wall time per stage, the share spent inside pycolmap,
 and peak memory. Each scene's pipeline runs in a child process so that its peak resident memory
-(``os.wait4``'s ``ru_maxrss``) belongs to that scene alone.
+(``wait4``'s ``ru_maxrss``, through ``bench.peak``) belongs to that scene alone.
 """
 
 from __future__ import annotations
@@ -80,24 +80,45 @@ def stage_records(run_dir: Path) -> tuple[dict, float, dict]:
     return seconds, colmap, counts
 
 
-def run_child(args: list[str], name: str) -> float:
-    """``image2bim run ARGS --json`` in a child process; its peak resident memory, MB.
+@dataclass(frozen=True)
+class ChildRun:
+    """What one child run used: wall seconds, CPU seconds (user and system) and peak resident MB."""
 
-    A failed run raises ``StageError("bench", "NAME: run failed (exit N): <the end of its stderr>")``.
+    seconds: float
+    cpu_seconds: float
+    peak_mb: float
+
+
+def measured_child(args: list[str], name: str) -> ChildRun:
+    """``image2bim run ARGS --json`` in a child process, measured (``ChildRun``).
+
+    The child is started through ``bench.peak``, so that its peak memory is its own and not the
+    bench's (see there). A failed run raises ``StageError("bench", "NAME: run failed (exit N):
+    <the end of its stderr>")``.
     """
     import tempfile
 
-    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
-        proc = subprocess.Popen([sys.executable, "-m", "image2bim", "run", *args, "--json"],
-                                stdout=out, stderr=err)
-        # wait4 gives this child's own peak resident set (kilobytes on Linux).
-        _, status, usage = os.wait4(proc.pid, 0)
-        code = os.waitstatus_to_exitcode(status)
+    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err, \
+            tempfile.TemporaryDirectory() as tmp:
+        usage_path = os.path.join(tmp, "usage.json")
+        t0 = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, "-m", "image2bim.bench.peak", usage_path,
+                                 sys.executable, "-m", "image2bim", "run", *args, "--json"], stdout=out, stderr=err)
+        code = proc.wait()
+        seconds = time.perf_counter() - t0
         if code != 0:
             err.seek(0)
             text = err.read().decode(errors="replace").strip()[-800:]
             raise StageError("bench", f"{name}: run failed (exit {code}): {text}")
-    return usage.ru_maxrss / 1024.0
+        with open(usage_path, encoding="utf-8") as f:
+            usage = json.load(f)
+    # Linux gives ru_maxrss in KiB.
+    return ChildRun(seconds, usage["user_s"] + usage["system_s"], usage["maxrss_kib"] / 1024.0)
+
+
+def run_child(args: list[str], name: str) -> float:
+    """``image2bim run ARGS --json`` in a child process; its peak resident memory, MB (``measured_child``)."""
+    return measured_child(args, name).peak_mb
 
 
 def run_scene(kind: str, scene_dir, run_dir, seed: int = 0, images: int | None = None,

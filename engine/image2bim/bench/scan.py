@@ -13,15 +13,12 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
-import sys
-import tempfile
+import shutil
 import time
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import StageError
 
 SIMILARITY_SCALE = 0.37
 """Units per metre of the similarity frame a labelled scan is moved into."""
@@ -41,23 +38,9 @@ def _similar(src: Path, dst: Path, seed: int) -> None:
     write_cloud(dst, cloud.transformed(m))
 
 
-def _child(args: list[str], name: str) -> tuple[float, float, float]:
-    """``image2bim run ARGS`` in a child: wall seconds, CPU seconds and peak resident memory (MB)."""
-    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
-        t0 = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "image2bim", "run", *args, "--json"], stdout=out, stderr=err)
-        _, status, usage = os.wait4(proc.pid, 0)
-        seconds = time.perf_counter() - t0
-        code = os.waitstatus_to_exitcode(status)
-        if code != 0:
-            err.seek(0)
-            raise StageError("bench", f"{name}: run failed (exit {code}): "
-                             f"{err.read().decode(errors='replace').strip()[-800:]}")
-    return seconds, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024.0
-
-
 def scan_bench(out, scenes, points: int = 10_000_000, seed: int = 0, labelled=(False, True)) -> dict:
     from ..evaluate import evaluate
+    from . import measured_child
     from ..ifc import read_ifc, round_trip_error, validate_ifc
     from ..schema import load_bim
     from ..synth.scan import scan_scene
@@ -69,7 +52,9 @@ def scan_bench(out, scenes, points: int = 10_000_000, seed: int = 0, labelled=(F
             scene_dir = out / kind / f"scan-{'labelled' if lab else 'unlabelled'}"
             info_path = scene_dir / "scan.json"
             info = json.loads(info_path.read_text()) if info_path.exists() else None
+            sim = scene_dir / "similar.ply"
             if not info or info.get("points_requested") != points or info.get("seed") != seed:
+                sim.unlink(missing_ok=True)  # moved from the scan it replaces
                 t0 = time.perf_counter()
                 info = scan_scene(kind, scene_dir, seed=seed, points=points, fmt="ply" if lab else "e57",
                                   labelled=lab)
@@ -79,14 +64,14 @@ def scan_bench(out, scenes, points: int = 10_000_000, seed: int = 0, labelled=(F
             cloud = scene_dir / info["file"]
             variants = [("metric", cloud, [])]
             if lab:
-                sim = scene_dir / "similar.ply"
                 if not sim.exists():
                     _similar(cloud, sim, seed)
                 variants.append(("similarity", sim, ["--scale", f"{1 / SIMILARITY_SCALE:.12g}"]))
             for frame, path, extra in variants:
                 run_dir = out / kind / f"run-{'labelled' if lab else 'unlabelled'}-{frame}"
-                seconds, cpu, peak = _child(["--cloud", str(path), "--out", str(run_dir), "--ifc", *extra],
-                                            f"{kind} {frame}")
+                shutil.rmtree(run_dir, ignore_errors=True)  # a fresh run: a resumed one would time nothing
+                used = measured_child(["--cloud", str(path), "--out", str(run_dir), "--ifc", *extra],
+                                      f"{kind} {frame}")
                 gt = load_bim(scene_dir / "gt_bim.json")
                 pred = load_bim(run_dir / "bim.json")
                 m = evaluate(pred, gt)
@@ -98,7 +83,8 @@ def scan_bench(out, scenes, points: int = 10_000_000, seed: int = 0, labelled=(F
                     "windows": f"{m.windows.found}/{m.windows.true} (+{m.windows.false})",
                     "doors": f"{m.doors.found}/{m.doors.true} (+{m.doors.false})",
                     "centre_error_max_cm": None if s["in_plane_m"]["max"] is None else 100 * s["in_plane_m"]["max"],
-                    "seconds": round(seconds, 1), "cpu_seconds": round(cpu, 1), "peak_mb": round(peak),
+                    "seconds": round(used.seconds, 1), "cpu_seconds": round(used.cpu_seconds, 1),
+                    "peak_mb": round(used.peak_mb),
                     "ifc_errors": len(validate_ifc(ifc)),
                     "ifc_round_trip_mm": round(1000 * round_trip_error(json.loads((run_dir / "bim.json").read_text()),
                                                                       read_ifc(ifc)), 4),
