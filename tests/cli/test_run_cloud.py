@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 
 from image2bim.cli import main
@@ -79,3 +80,23 @@ def test_bad_cloud_runs_are_one_line_and_write_nothing(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:  # argparse: an unknown unit is refused by name
         main(["run", "--cloud", "x.ply", "--out", str(out), "--units", "furlong"])
     assert exc.value.code == 2 and "invalid choice: 'furlong'" in capsys.readouterr().err
+
+
+def test_a_labelled_cloud_upside_down_in_its_file_is_set_upright_by_its_floor(tmp_path):
+    """An export in another frame (here z down) has no camera to say where up is; the scan's stations
+    are upright in the file's frame only by assumption, so they must not decide it: the floor does."""
+    from image2bim.artifacts.cloud import read_cloud, write_cloud
+    from image2bim.evaluate import evaluate
+    from image2bim.schema import load_bim
+    from image2bim.synth.scan import scan_scene
+
+    # A facade: without stations in the file the run sees it from pseudo-stations around it.
+    info = scan_scene("facade", tmp_path / "scene", seed=SCAN["seed"], points=400_000, fmt="ply", labelled=True)
+    flip = np.diag([1.0, -1.0, -1.0, 1.0])  # half a turn about x: z down
+    write_cloud(tmp_path / "flipped.ply", read_cloud(tmp_path / "scene" / info["file"]).transformed(flip))
+    assert main(["run", "--cloud", str(tmp_path / "flipped.ply"), "--out", str(tmp_path / "run")]) == 0
+    doc = json.loads((tmp_path / "run" / "bim.json").read_text())
+    assert all(w["height"] > 2.0 for w in doc["walls"])
+    m = evaluate(load_bim(tmp_path / "run" / "bim.json"), load_bim(tmp_path / "scene" / "gt_bim.json"))
+    assert m.area.iou >= 0.99 and m.doors.found == m.doors.true and m.windows.found == m.windows.true
+    assert m.summary()["in_plane_m"]["max"] < 0.05

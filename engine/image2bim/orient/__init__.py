@@ -54,7 +54,7 @@ import numpy as np
 from ..artifacts import require
 from ..artifacts.alignment import Alignment, load_alignment, write_alignment
 from ..artifacts.cloud import load_cloud
-from ..artifacts.frames import load_frames
+from ..artifacts.frames import load_frame_list, load_frames
 from ..artifacts.sfm import load_distortion, load_views
 from ..errors import InputError, StageError
 from ..labels import CEILING, DOOR, FLOOR, WALL
@@ -120,7 +120,11 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     wall_n = local_normals(wall_pts, options, rng)
     flat_n = np.concatenate([local_normals(floor_pts, options, rng),
                              local_normals(ceiling_pts, options, rng)])
-    cameras_up = camera_up(views)
+    # A scan's stations are written as upright views in the file's own z (ingest.stations): that is
+    # an assumption, not a measurement, and a cloud in another frame (an export rotated any way)
+    # would have its up flipped by them. Only photos' cameras say where up is.
+    from_photos = not ws.frames_json.exists() or load_frame_list(ws).kind != "cloud"
+    cameras_up = camera_up(views) if from_photos else None
     progress.update(0.4, message="up")
     up = estimate_up(wall_n, flat_n, cameras_up, options)
     up = orient_up_sign(up, cameras_up, floor_pts, ceiling_pts, wall_pts)
