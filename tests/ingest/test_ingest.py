@@ -209,7 +209,7 @@ def test_a_scan_without_colours_is_drawn_by_its_intensity_and_cannot_take_a_pale
     z = cloud.points[:, 2] + read_record(ws, "cloud")["counts"]["origin"][2]
     assert np.mean(cloud.colors[cloud.labels == FLOOR, 0] == 255) > 0.9  # a few voxels share wall points
     assert np.all(cloud.colors[z > 0.1] == 0) and np.all(cloud.colors[:, 0] == cloud.colors[:, 1])
-    with pytest.raises(InputError, match=r"grey\.ply: --label-format paper-interior reads the labels from colours"):
+    with pytest.raises(InputError, match=r"grey\.ply: --labels paper-interior reads the labels from colours"):
         ingest_cloud(Workspace(tmp_path / "ws2").create(), tmp_path / "grey.ply",
                      IngestOptions(label_format="paper-interior"), views=False)
 

@@ -133,7 +133,7 @@ def ingest_cloud(ws: Workspace, path, options: IngestOptions = IngestOptions(), 
     else:
         palette = palette_for(options.label_format)
         if palette is not None and not src.has_colors:
-            raise InputError(f"{path}: --label-format {options.label_format} reads the labels from colours, "
+            raise InputError(f"{path}: --labels {options.label_format} reads the labels from colours, "
                              "but the cloud has none")
         if palette is not None:
             labels, conf = labels_from_colours(cols, palette, options.palette_tolerance)
