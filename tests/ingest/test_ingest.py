@@ -220,8 +220,14 @@ def test_pcd_and_xyz_come_through_open3d(tmp_path):
     pts, _ = box_room(spacing=0.1)
     for name in ("in.pcd", "in.xyz"):
         o3d.io.write_point_cloud(str(tmp_path / name), o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts)))
-        got = np.concatenate([c.points for c in open_source(tmp_path / name).chunks(1000)])
+        src = open_source(tmp_path / name)
+        got = np.concatenate([c.points for c in src.chunks(1000)])
         np.testing.assert_allclose(got, pts, atol=1e-4)
+        assert not src.has_colors  # so a palette on it is refused, not read as black
+    coloured = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    coloured.colors = o3d.utility.Vector3dVector(np.full((len(pts), 3), 0.5))
+    o3d.io.write_point_cloud(str(tmp_path / "rgb.pcd"), coloured)
+    assert open_source(tmp_path / "rgb.pcd").has_colors
 
 
 def test_an_exterior_scan_without_stations_gets_pseudo_stations_around_it(tmp_path):

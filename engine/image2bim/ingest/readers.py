@@ -246,12 +246,14 @@ def _open3d(path: Path) -> Source:
             raise InputError(f"{path}: cannot read point cloud ({exc})") from exc
         return pcd
 
+    # open3d reads the whole file; these formats come small (exports), the big scans as E57/LAS/PLY.
+    # So it is read once here, where the source must say whether it has colours.
+    pcd = load()
+
     def chunks(size: int):
-        pcd = load()
         pts = np.asarray(pcd.points)
         cols = _u8(np.asarray(pcd.colors), False) if pcd.has_colors() else None
         for s in range(0, len(pts), size):
             yield Chunk(pts[s:s + size].astype(np.float64), None if cols is None else cols[s:s + size])
 
-    # open3d reads the whole file; these formats come small (exports), the big scans as E57/LAS/PLY.
-    return Source(path, "open3d", None, False, True, chunks)
+    return Source(path, "open3d", None, False, pcd.has_colors(), chunks)
