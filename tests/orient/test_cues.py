@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from image2bim.orient.cues import ScaleCue, fuse
+from image2bim.orient.cues import ScaleCue, chi2_quantile, fuse
 
 
 def test_agreeing_cues_combine_by_inverse_variance():
@@ -59,3 +59,12 @@ def test_a_given_scale_is_exact_and_the_error_never_drops_below_the_floor():
 def test_a_cue_round_trips_through_json():
     cue = ScaleCue("marker", 0.3, 0.002, {"markers": [{"id": 3}]}, False, "disagrees")
     assert ScaleCue.from_dict(cue.to_dict()) == cue
+
+
+def test_the_chi_square_quantile_is_scipys_to_the_bit():
+    from scipy.stats import chi2  # the reference; the engine does not import scipy.stats
+
+    for p in (0.5, 0.9, 0.95, 0.99, 0.999, 0.9973002039367398, 1.0 - 1e-6):
+        for dof in (1, 2, 3, 4, 7, 12, 30):
+            assert chi2_quantile(p, dof) == chi2.ppf(p, dof)
+    assert chi2_quantile(0.99, 1) == pytest.approx(6.6349, abs=1e-4)

@@ -25,6 +25,15 @@ CUE_NAMES = ("given", "door_height", "ceiling_height", "marker", "gps", "metric_
              "known_distance")
 
 
+def chi2_quantile(p: float, dof: float) -> float:
+    """The chi-square quantile of probability ``p`` with ``dof`` degrees of freedom: what
+    ``scipy.stats.chi2.ppf`` computes, to the bit (it is its own formula), without importing
+    ``scipy.stats``, which took a second of a 25 s run on 2 cores."""
+    from scipy.special import gammaincinv
+
+    return float(2.0 * gammaincinv(dof / 2.0, p))
+
+
 @dataclass(frozen=True)
 class ScaleCue:
     """One estimate of the scale: ``factor`` metres per sfm unit, one standard error relative to it."""
@@ -80,8 +89,6 @@ def fuse(cues: list[ScaleCue], alpha: float = 0.01, min_uncertainty: float = 0.0
     A cue with ``relative_uncertainty`` 0 (a scale given by the user) is taken as exact: it alone is
     used and the others are kept for the record.
     """
-    from scipy.stats import chi2
-
     cues = [replace(c, relative_uncertainty=max(c.relative_uncertainty, min_uncertainty))
             if 0 < c.relative_uncertainty < min_uncertainty else c for c in cues]
     live = [c for c in cues if c.used and c.factor > 0 and math.isfinite(c.factor)]
@@ -100,7 +107,7 @@ def fuse(cues: list[ScaleCue], alpha: float = 0.01, min_uncertainty: float = 0.0
         mean, sigma, residuals = _weighted(live)
         dof = len(live) - 1
         chi_square = sum(r * r for r in residuals)
-        if dof < 1 or chi_square <= chi2.ppf(1.0 - alpha, dof):
+        if dof < 1 or chi_square <= chi2_quantile(1.0 - alpha, dof):
             break
         worst = max(range(len(live)), key=lambda i: abs(residuals[i]))
         others = [c for i, c in enumerate(live) if i != worst]

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..geometry.camera import View
-from .cues import ScaleCue
+from .cues import ScaleCue, chi2_quantile
 
 _A = 6378137.0  # WGS84 semi-major axis, metres
 _E2 = 6.69437999014e-3  # WGS84 first eccentricity squared
@@ -61,11 +61,9 @@ def similarity_3d(src: np.ndarray, dst: np.ndarray) -> tuple[float, np.ndarray, 
 def robust_similarity(src: np.ndarray, dst: np.ndarray, outlier_sigmas: float = 3.0) -> SimilarityFit | None:
     """``similarity_3d`` with the worst pair set aside while its 3D residual is beyond ``outlier_sigmas``
     (as a normal tail) of the others' spread; None with fewer than 4 pairs or no spread."""
-    from scipy.stats import chi2
-
     # A 3D residual of a position with independent errors of sigma per axis is chi with 3 degrees of
     # freedom: "k sigmas" is the chi-square quantile of the two-sided normal tail of k.
-    limit = math.sqrt(chi2.ppf(math.erf(outlier_sigmas / math.sqrt(2.0)), 3))
+    limit = math.sqrt(chi2_quantile(math.erf(outlier_sigmas / math.sqrt(2.0)), 3))
     keep = np.ones(len(src), bool)
     while keep.sum() >= 4:
         s, R, t = similarity_3d(src[keep], dst[keep])
