@@ -100,3 +100,19 @@ def test_a_labelled_cloud_upside_down_in_its_file_is_set_upright_by_its_floor(tm
     m = evaluate(load_bim(tmp_path / "run" / "bim.json"), load_bim(tmp_path / "scene" / "gt_bim.json"))
     assert m.area.iou >= 0.99 and m.doors.found == m.doors.true and m.windows.found == m.windows.true
     assert m.summary()["in_plane_m"]["max"] < 0.05
+
+
+def test_a_scanned_apartment_alone_gives_its_three_rooms(tmp_path):
+    """Issue 13's rooms on the cloud-only path: the three rooms of a scanned apartment, from geometry."""
+    pytest.importorskip("pye57")
+    from image2bim.evaluate import evaluate
+    from image2bim.schema import load_bim
+    from image2bim.synth.scan import scan_scene
+
+    # 4 M points: at 1 M a far exterior wall is seen over less than its length and its room stays open.
+    info = scan_scene("apartment", tmp_path / "scene", seed=5, points=4_000_000, fmt="e57")
+    assert main(["run", "--cloud", str(tmp_path / "scene" / info["file"]), "--out", str(tmp_path / "run")]) == 0
+    m = evaluate(load_bim(tmp_path / "run" / "bim.json"), load_bim(tmp_path / "scene" / "gt_bim.json"))
+    assert m.rooms.predicted == m.rooms.true == m.rooms.matched == 3 and m.rooms.union_iou >= 0.99
+    assert m.rooms.area_error_max_pct < 1.0
+    assert m.area.iou >= 0.99 and m.doors.found == m.doors.true and m.windows.found == m.windows.true
