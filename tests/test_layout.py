@@ -68,3 +68,23 @@ def test_rows_of_windows_make_storeys_and_walls_split_per_storey():
         if w["center"][2] > 7:
             w["center"][2] += 1.5
     assert len(storeys(walls, windows, LayoutOptions())) == 1
+
+
+def test_the_top_storey_ends_at_the_walls_median_top_not_the_highest_or_an_annexs():
+    """Four walls of a house reach 6.75-6.77 m; one noisy mask puts a fifth's top at 6.84 m (sky read
+    as wall); an annex's walls stop at 3.0 m, under the top floor (3.2 m)."""
+    from image2bim.layout import walls_top
+
+    tops = [6.752, 6.758, 6.763, 6.769, 6.84]
+    house = [wall(f"w{i}", (0, i), (10, i), (0, -1), height=t) for i, t in enumerate(tops)]
+    annex = [wall(f"a{i}", (20, i), (26, i), (0, -1), height=3.0) for i in range(3)]
+    assert walls_top(house + annex, 3.2) == pytest.approx(6.763)
+    windows = [{"id": f"win{k}{j}", "host_wall_id": "w0", "center": [2.0 + 3 * j, 0.0, 1.6 + 3.2 * k],
+                "width": 1.0, "height": 1.2} for k in range(2) for j in range(5)]
+    levels = storeys(house + annex, windows, LayoutOptions())
+    assert [lv["elevation"] for lv in levels] == pytest.approx([0.0, 3.2])
+    assert levels[-1]["height"] == pytest.approx(6.763 - 3.2)
+    # Longer walls weigh more: a short wall's top does not outvote the long ones.
+    long_low = [wall("l0", (0, 0), (30, 0), (0, -1), height=6.75), wall("s0", (0, 1), (1, 1), (0, -1), height=6.9),
+                wall("s1", (0, 2), (1, 2), (0, -1), height=6.9)]
+    assert walls_top(long_low, 3.2) == pytest.approx(6.75)

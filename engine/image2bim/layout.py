@@ -11,7 +11,7 @@ export stage turns into bim.json 1.1's ``levels``, ``rooms`` and ``level_id``:
   median height. An exterior's storeys come from its rows of windows: window centres gather in rows
   (a gap of more than ``row_gap_m`` between heights starts a new row); rows evenly spaced (within
   ``row_tolerance_m`` of a period fitted to them) give floors at ground + k x period, the top storey
-  up to the walls' top. Without regular rows it is one storey.
+  up to the walls' top (their median by length, ``walls_top``). Without regular rows it is one storey.
 * **Walls per storey.** A wall spanning several storeys becomes one wall per storey (ids ``w3``,
   ``w3-2``, ``w3-3`` ...), each opening hosted on the piece that holds its centre; every wall and
   opening gets the ``level_id`` of the storey it is on.
@@ -101,7 +101,6 @@ def interior_level(walls: list[Wall]) -> list[dict]:
 def storeys(walls: list[Wall], windows: list[dict], options: LayoutOptions) -> list[dict]:
     """The storeys of an exterior from its rows of windows (see the module docstring)."""
     ground = float(np.median([w.base_z for w in walls]))
-    top = float(np.max([w.base_z + w.height for w in walls]))
     z = np.sort([float(o["center"][2]) for o in windows])
     rows = []
     for v in z:
@@ -116,10 +115,27 @@ def storeys(walls: list[Wall], windows: list[dict], options: LayoutOptions) -> l
         period, first = np.polyfit(k, centres, 1)
         if period > 2.0 and np.all(np.abs(first + period * k - centres) <= options.row_tolerance_m):
             floors = [ground + i * period for i in range(len(centres))]
-            floors.append(top)
+            floors.append(walls_top(walls, floors[-1]))
             return [{"id": f"L{i + 1}", "name": f"Level {i + 1}", "elevation": round(floors[i], 4),
                      "height": round(floors[i + 1] - floors[i], 4)} for i in range(len(centres))]
-    return [{"id": "L1", "name": "Level 1", "elevation": round(ground, 4), "height": round(top - ground, 4)}]
+    return [{"id": "L1", "name": "Level 1", "elevation": round(ground, 4),
+             "height": round(walls_top(walls, ground) - ground, 4)}]
+
+
+def walls_top(walls: list[Wall], floor_z: float) -> float:
+    """Where the top storey ends: the walls' tops that rise above its floor ``floor_z``, their median
+    by wall length (metres, world z). Not the highest top: each top errs upward where a mask joins
+    a few pixels of sky to the wall, and the highest of a house's walls carried its worst error into
+    the storey (5.7 cm on a noisy house); a lower annex's walls, below the top floor, have no say."""
+    tops = np.array([w.base_z + w.height for w in walls])
+    lengths = np.array([w.length for w in walls])
+    above = tops > floor_z
+    if not above.any():
+        return float(tops.max())
+    tops, lengths = tops[above], lengths[above]
+    order = np.argsort(tops)
+    cum = np.cumsum(lengths[order])
+    return float(tops[order][np.searchsorted(cum, 0.5 * cum[-1])])
 
 
 def _level_of(z: float, levels: list[dict]) -> dict:
