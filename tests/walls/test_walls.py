@@ -299,3 +299,35 @@ def test_the_two_faces_of_a_thin_wall_seen_from_both_sides_are_one_wall_with_its
     kept = min(truth, key=lambda t: abs((np.array(w.start) - t[0]) @ t[2]))
     assert np.array(w.normal) @ kept[2] > 0.999
     assert w.length == pytest.approx(5.0, abs=0.1)
+
+
+def test_a_real_like_stepped_facade_gives_its_faces_and_no_two_walls_that_cross(tmp_path):
+    """Issue 13's real-photo check on a cloud like the Sceaux photos' (a public set we do not commit):
+    a palace front with a pavilion standing 0.8 m proud of it, its two returns, the side walls; SfM
+    noise that makes each face a slab about 10 cm thick (sigma 4 cm), 5 % stray points labelled
+    wall, sparse returns, cameras only in front. There the walls used to cross each other."""
+    from image2bim.evaluate.layout import crossing_walls
+
+    front = [((0.0, 0.0), (5.0, 0.0)), ((5.0, -0.8), (9.0, -0.8)), ((9.0, 0.0), (14.0, 0.0))]
+    returns = [((5.0, 0.0), (5.0, -0.8)), ((9.0, -0.8), (9.0, 0.0))]
+    sides = [((0.0, 9.0), (0.0, 0.0)), ((14.0, 0.0), (14.0, 9.0))]
+    segs = []
+    for s, e in front + returns + sides:
+        s, e = np.array(s), np.array(e)
+        d = (e - s) / np.linalg.norm(e - s)
+        segs.append((s, e, np.array([d[1], -d[0]])))  # outward: toward the cameras in front
+    spots = [(x, -14.0 + 3.0 * math.sin(x)) for x in np.linspace(-4.0, 18.0, 12)]
+    # Seed 73: without walls.layout.remove_crossings two of its walls cross (checked).
+    sc = make_scene(segs, height=8.0, density=25, noise=0.04, outliers=0.05, camera_spots=spots, seed=73)
+    ws, res = _run(sc, tmp_path)
+    assert 0.03 < res.counts["face_thickness_m"] < 0.06  # the slab is measured, the band follows it
+    doc = json.loads(ws.walls_json.read_text())
+    assert crossing_walls(doc) == []
+    # The three front faces, each on its true line within 3 cm and 1 degree. (Where a 0.8 m return
+    # is too sparse to be found, the faces either side of it overshoot it by up to a metre and the
+    # plan stays open there: four seeds of this scene lost 0, 1, 1 and 2 of the returns.)
+    for w, (s, e, n) in _match(res.walls, _true_in_estimate(sc, ws)[:3]):
+        d = (e - s) / np.linalg.norm(e - s)
+        wd = (np.array(w.end) - w.start) / w.length
+        assert math.degrees(math.acos(min(1.0, abs(wd @ d)))) < 1.0
+        assert all(abs((np.array(p) - s) @ n) < 0.03 for p in (w.start, w.end))
