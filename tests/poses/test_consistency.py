@@ -63,3 +63,29 @@ def test_the_run_names_the_contradicted_pairs_on_its_last_lines(tmp_path):
     line = pose_warnings(ws)
     assert line.startswith("WARNING: the camera poses contradict 1 strongly matched photo pair(s): "
                            "frame_0010 / frame_0011 (82 deg, 719 inliers)") and line.endswith("\n")
+
+
+def test_a_second_pass_that_contradicts_a_strong_pair_the_first_did_not_is_set_aside():
+    from image2bim.poses.mapping import keep_first_pass
+
+    pair = {"frames": ["frame_0011", "frame_0010"], "inliers": 719, "off_deg": 82.18}
+    old = {"frames": ["frame_0003", "frame_0004"], "inliers": 150, "off_deg": 20.0}
+    assert keep_first_pass([], [pair]) == [pair]  # the second pass brought it: keep the first model
+    assert keep_first_pass([], []) is None and keep_first_pass([old], [old]) is None  # nothing new
+    # The same pair named in the other order is the same pair.
+    assert keep_first_pass([{**pair, "frames": ["frame_0010", "frame_0011"]}], [pair]) is None
+    assert keep_first_pass([old], [old, pair]) == [pair]
+
+
+def test_the_run_names_the_frames_left_out_and_why(tmp_path):
+    from image2bim.stages import record_stage
+    from image2bim.workspace import Workspace
+
+    ws = Workspace(tmp_path / "ws").create()
+    left = [f"frame_{i:04d}" for i in range(11, 38)]
+    record_stage(ws, "poses", {}, [], 1.0, {"contradicted_pairs": [], "unregistered": left, "second_pass_rejected": [
+        {"frames": ["frame_0010", "frame_0011"], "inliers": 719, "off_deg": 82.18}]})
+    assert pose_warnings(ws) == ("WARNING: 27 frame(s) were left out (frame_0011, frame_0012, frame_0013 ...): "
+                                 "placing them contradicted 1 strongly matched photo pair(s): frame_0010 / "
+                                 "frame_0011 (82 deg, 719 inliers) (take more photos where the walk passes "
+                                 "between them)\n")

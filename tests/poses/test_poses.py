@@ -67,23 +67,6 @@ def test_second_run_does_no_work(small_room_sfm, tmp_path):
     assert read_record(ws, "poses")["finished_at"] == finished
 
 
-def test_a_changed_pose_check_reruns_the_check_alone(small_room_sfm, tmp_path):
-    """The check reads the model; its thresholds are not the model's, so the mapping is kept."""
-    from dataclasses import replace
-
-    ws = Workspace(tmp_path / "ws")
-    shutil.copytree(small_room_sfm.ws.root, ws.root)
-    mtime = ws.poses_json.stat().st_mtime_ns
-    strict = estimate_poses(ws, replace(small_room_sfm.options, check_max_rotation_deg=0.01))
-    assert strict.skipped and strict.colmap_seconds == 0.0 and ws.poses_json.stat().st_mtime_ns == mtime
-    named = read_record(ws, "poses")["counts"]["contradicted_pairs"]
-    assert named and all(p["off_deg"] > 0.01 and p["inliers"] >= 100 for p in named)  # no model is exact
-    assert strict.counts["contradicted_pairs"] == named
-    again = estimate_poses(ws, small_room_sfm.options)
-    assert again.skipped and read_record(ws, "poses")["counts"]["contradicted_pairs"] == []
-    assert read_record(ws, "poses")["counts"]["check"] == {"min_inliers": 100, "max_rotation_deg": 15.0}
-
-
 def test_mapping_option_change_reuses_features_and_matches(small_room_sfm, tmp_path):
     ws = Workspace(tmp_path / "ws")
     shutil.copytree(small_room_sfm.ws.root, ws.root)

@@ -168,19 +168,30 @@ def result_summary(result) -> str:
 
 
 def pose_warnings(ws) -> str:
-    """A line naming the strongly matched photo pairs the model contradicts (``poses.consistency``),
-    each ending in a newline; empty when there are none."""
+    """Lines naming the strongly matched photo pairs the model contradicts (``poses.consistency``),
+    and the frames left out because placing them did (``poses.mapping``), each ending in a newline;
+    empty when there are none."""
     from ..stages import read_record
 
-    record = read_record(ws, "poses") or {}
-    pairs = record.get("counts", {}).get("contradicted_pairs") or []
-    if not pairs:
-        return ""
-    worst = ", ".join(f"{p['frames'][0]} / {p['frames'][1]} ({p['off_deg']:.0f} deg, {p['inliers']} inliers)"
-                      for p in pairs[:3])
-    return (f"WARNING: the camera poses contradict {len(pairs)} strongly matched photo pair(s): {worst}; "
-            "part of the model may be placed wrongly there (take more photos where the walk passes "
-            "between them; report.json, stages: poses)\n")
+    counts = (read_record(ws, "poses") or {}).get("counts", {})
+
+    def named(pairs):
+        return ", ".join(f"{p['frames'][0]} / {p['frames'][1]} ({p['off_deg']:.0f} deg, {p['inliers']} inliers)"
+                         for p in pairs[:3])
+
+    out = ""
+    pairs = counts.get("contradicted_pairs") or []
+    if pairs:
+        out += (f"WARNING: the camera poses contradict {len(pairs)} strongly matched photo pair(s): {named(pairs)}; "
+                "part of the model may be placed wrongly there (take more photos where the walk passes "
+                "between them; report.json, stages: poses)\n")
+    rejected = counts.get("second_pass_rejected") or []
+    if rejected:
+        left = counts.get("unregistered") or []
+        out += (f"WARNING: {len(left)} frame(s) were left out ({', '.join(left[:3])}{' ...' if len(left) > 3 else ''}): "
+                f"placing them contradicted {len(rejected)} strongly matched photo pair(s): {named(rejected)} "
+                "(take more photos where the walk passes between them)\n")
+    return out
 
 
 def scale_lines(ws) -> str:

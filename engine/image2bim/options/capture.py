@@ -141,8 +141,8 @@ class PosesOptions:
     numbered in frame order before extraction. Matching always runs one pycolmap worker (its
     approximate faiss search uses every core by itself): see ``poses.database.MATCH_THREADS``."""
     check_min_inliers: int = 100
-    """Pairs of at least this many inliers are checked against the model (``poses.consistency``).
-    The check's options are not in the stage's fingerprint: changing them reruns the check alone."""
+    """Pairs of at least this many inliers are checked against the model (``poses.consistency``); a
+    second mapping pass that makes the model contradict one is set aside (``poses.mapping``)."""
     check_max_rotation_deg: float = 15.0
     """Such a pair whose own geometry turns its cameras more than this from the model's is named in the
     stage record (``contradicted_pairs``) and the run's last lines: a mis-registered apartment's pairs

@@ -121,9 +121,6 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     opts = options_dict(options)
     for no_effect in ("verbose", "feature_threads", "match_cache_images"):  # they change no result
         opts.pop(no_effect, None)
-    # The pose check reads the model, it does not make it: a change to its options reruns the check
-    # alone (``_recheck``), not the mapping.
-    check = {"min_inliers": opts.pop("check_min_inliers"), "max_rotation_deg": opts.pop("check_max_rotation_deg")}
     opts["device"] = device  # what "auto" became: a CPU and a GPU run differ
     fingerprint = {
         "options": opts,
@@ -131,14 +128,9 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
         "pycolmap": pycolmap.__version__,
         "frames": [{"name": f.name, "focal_px": f.focal_px, **file_signature(f.path)} for f in frames],
     }
-    database = ws.sfm / "database.db"
-    record = read_record(ws, STAGE) or {}
-    checkable = record.get("counts", {}).get("check") == check or database.is_file()
-    if is_fresh(ws, STAGE, fingerprint, [ws.poses_json, model_dir(ws)]) and checkable:
+    if is_fresh(ws, STAGE, fingerprint, [ws.poses_json, model_dir(ws)]):
         views = load_views(ws)
-        counts = record.get("counts", {})
-        if counts.get("check") != check:
-            counts = _recheck(ws, record, dict(zip(names, (f.name for f in frames))), check)
+        counts = (read_record(ws, STAGE) or {}).get("counts", {})
         return PosesResult(views, len(views), len(frames), int(counts.get("points3D", 0)), 0.0, True, True,
                            time.perf_counter() - t0, model_dir(ws), list(counts.get("unregistered", [])), counts)
 
@@ -150,7 +142,13 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
         with cancel_watch(progress, token), colmap_log(pycolmap, options.verbose):
             match = features_and_matches(ws, frames, options, fingerprint, progress, token)
             progress.update(0.5, None, "mapping")
-            mapped = incremental_map(ws, match.database, image_dir, frames, options, progress, token)
+            name_of = dict(zip(names, (f.name for f in frames)))
+
+            def checker(model):
+                return contradicted_pairs(match.database, model, name_of, options.check_min_inliers,
+                                          options.check_max_rotation_deg)
+
+            mapped = incremental_map(ws, match.database, image_dir, frames, options, progress, token, checker)
     except InterruptedError as exc:  # how pycolmap reports a cancelled token
         raise Cancelled("cancelled during poses") from exc
     progress.check_cancelled()
@@ -165,7 +163,6 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
             "too little or show too little texture: take more frames (a slower walk, --video-frames), "
             "give the camera with --camera fx,fy,cx,cy, or try matcher 'exhaustive'"))
 
-    name_of = dict(zip(names, (f.name for f in frames)))
     order = {f.name: i for i, f in enumerate(frames)}
     views, distortion = [], {}
     for image in rec.images.values():
@@ -193,7 +190,8 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
               "feature_size": match.feature_size, "features_per_image": match.features_per_image,
               "feature_workers": match.workers, "pairs_tried": match.pairs_tried,
               "pairs_verified": match.pairs_verified, "pairs_skipped": match.pairs_skipped,
-              "contradicted_pairs": contradicted, "check": check,
+              "contradicted_pairs": contradicted,
+              "second_pass_rejected": mapped.second_pass_rejected or [],
               "registered_first_pass": mapped.first_pass, "registered_second_pass": mapped.second_pass,
               "seconds_extraction": 0.0 if match.reused else round(match.extraction_seconds, 4),
               "seconds_matching": 0.0 if match.reused else round(match.matching_seconds, 4),
@@ -201,19 +199,6 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     record_stage(ws, STAGE, fingerprint, [ws.poses_json, model_dir(ws)], seconds, counts)
     return PosesResult(views, registered, len(frames), rec.num_points3D(), colmap_seconds, match.reused, False,
                        seconds, model_dir(ws), unregistered, counts)
-
-
-def _recheck(ws: Workspace, record: dict, name_of: dict[str, str], check: dict) -> dict:
-    """The pose check again on the kept model and database, with ``check``'s options: the record's
-    counts with ``contradicted_pairs`` and ``check`` replaced, and the record rewritten with them."""
-    import pycolmap
-
-    rec = pycolmap.Reconstruction(str(model_dir(ws)))
-    counts = {**record["counts"], "check": check,
-              "contradicted_pairs": contradicted_pairs(ws.sfm / "database.db", rec, name_of, check["min_inliers"],
-                                                       check["max_rotation_deg"])}
-    record_stage(ws, STAGE, record["fingerprint"], [ws.poses_json, model_dir(ws)], record["seconds"], counts)
-    return counts
 
 
 __all__ = ["PosesResult", "check_options", "common_folder", "estimate_poses"]

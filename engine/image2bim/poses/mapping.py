@@ -91,12 +91,21 @@ class MappingRun:
     second_pass: int
     """Images the second pass added to it."""
     seconds: float
+    second_pass_rejected: list | None = None
+    """The strongly matched pairs a second pass contradicted (``poses.consistency``), when its model
+    was set aside for the first pass's for that reason; else None."""
 
 
-def incremental_map(ws, database, image_dir, frames, options, progress, token) -> MappingRun:
+def incremental_map(ws, database, image_dir, frames, options, progress, token, check=None) -> MappingRun:
     """Incremental mapping, keeping the model with the most registered images; then, when frames are
     left over and ``options.second_pass``, a second pass that registers them into that model with
-    the weak-view settings (``mapping_options(weak=True)``)."""
+    the weak-view settings (``mapping_options(weak=True)``).
+
+    ``check(model)``: the strongly matched pairs a model contradicts (``poses.consistency``). The
+    weak settings can place a block of frames turned as a whole on a dozen points (a walk through a
+    doorway: the first pass had started it as a model of its own); when the grown model contradicts
+    pairs the first pass's does not, the first pass's is kept (``keep_first_pass``) and its
+    left-over frames stay unregistered, named by the stage."""
     import tempfile
 
     import pycolmap
@@ -132,8 +141,20 @@ def incremental_map(ws, database, image_dir, frames, options, progress, token) -
             raise Cancelled("cancelled during poses")
         grown = max(again.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()), default=None)
         if grown is not None and grown.num_reg_images() > first:
+            introduced = keep_first_pass(check(best), check(grown)) if check is not None else None
+            if introduced:
+                return MappingRun(best, first, 0, time.perf_counter() - t0, introduced)
             return MappingRun(grown, first, grown.num_reg_images() - first, time.perf_counter() - t0)
         return MappingRun(best, first, 0, time.perf_counter() - t0)
+
+
+def keep_first_pass(first: list[dict], grown: list[dict]) -> list[dict] | None:
+    """The pairs the grown model contradicts and the first pass's model does not, when there are
+    any (then the first pass's model is kept); else None. Pairs are ``consistency.contradicted_pairs``'
+    entries; a pair is its two frame names."""
+    before = {tuple(sorted(p["frames"])) for p in first}
+    introduced = [p for p in grown if tuple(sorted(p["frames"])) not in before]
+    return introduced or None
 
 
 def write_model(ws: Workspace, rec) -> None:
