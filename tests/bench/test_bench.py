@@ -33,6 +33,10 @@ def test_a_perfect_run_gives_a_clean_row_and_no_target_marks():
             {"variant": "mask-noise=0.2", "metrics": row, "targets_missed": ["doors: 1 false (door9)"]}]}]}
     text = format_bench(report)
     assert "room" in text and "1.0000" in text and "0.12" in text  # own/colmap = 1.1 / 9.0
+    # OpenCV's feature extraction is shown apart and is not "own": (1.1 - 0.5) / 9.0
+    report["scenes"][0]["feature_seconds"] = 0.5
+    row = next(line for line in format_bench(report).splitlines() if line.startswith("room sparse"))
+    assert row.split()[-3:] == ["0.5", "0.07", "500"]
     assert max(len(line) for line in text.splitlines()) <= 100
     assert text.count("  *") == 1  # only the noisy variant misses a target
 
@@ -44,3 +48,12 @@ def test_a_failed_run_is_a_row_that_says_why():
         "colmap_seconds": 2.5, "own_seconds": 0.5, "peak_rss_mb": None, "variants": []}]}
     text = format_bench(report)
     assert "failed: walls: no wall found" in text
+
+
+def test_feature_extraction_outside_pycolmap_is_counted_apart():
+    from image2bim.bench import feature_seconds
+
+    assert feature_seconds({"poses": {"features": "opencv", "seconds_extraction": 3.2}}) == 3.2
+    # pycolmap's own SIFT is in its seconds already; no poses stage, no extraction
+    assert feature_seconds({"poses": {"features": "pycolmap", "seconds_extraction": 30.0}}) == 0.0
+    assert feature_seconds({}) == 0.0

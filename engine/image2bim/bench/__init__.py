@@ -80,6 +80,14 @@ def stage_records(run_dir: Path) -> tuple[dict, float, dict]:
     return seconds, colmap, counts
 
 
+def feature_seconds(counts: dict) -> float:
+    """Seconds of feature extraction outside pycolmap (OpenCV SIFT, which took the place of pycolmap's
+    own SIFT; with ``--features pycolmap`` they are in the pycolmap seconds already), from the
+    stage counts ``stage_records`` gives."""
+    poses = counts.get("poses", {})
+    return float(poses.get("seconds_extraction", 0.0)) if poses.get("features") == "opencv" else 0.0
+
+
 @dataclass(frozen=True)
 class ChildRun:
     """What one child run used: wall seconds, CPU seconds (user and system) and peak resident MB."""
@@ -249,6 +257,7 @@ def bench(out, scenes, seed=0, images=None, openings=("lift", "dbscan"), mask_no
                 "metrics": metrics_row(sr.metrics), "targets_missed": check_targets(sr.metrics, _targets_for(kind)),
                 "stage_seconds": sr.stage_seconds, "total_seconds": total,
                 "colmap_seconds": sr.colmap_seconds, "own_seconds": total - sr.colmap_seconds,
+                "feature_seconds": feature_seconds(sr.stage_counts),
                 "peak_rss_mb": sr.peak_rss_mb, "render_seconds": sr.render_seconds,
                 "reconstruction": _backend_figures(sr), "variants": [],
             }
@@ -345,15 +354,18 @@ def format_bench(report: dict) -> str:
         for s in e["stage_seconds"]:
             if s not in stages:
                 stages.append(s)
-    head = f"{'scene':<19}" + "".join(f"{s[:8]:>9}" for s in stages) + f"{'total':>8}{'colmap':>8}{'own/col':>8}{'peak MB':>9}"
+    head = (f"{'scene':<19}" + "".join(f"{s[:8]:>9}" for s in stages)
+            + f"{'total':>8}{'colmap':>8}{'sift':>6}{'own/col':>8}{'peak MB':>9}")
     lines += ["wall time per stage, seconds (child process per scene)", head, "-" * len(head)]
     for e in report["scenes"]:
-        ratio = e["own_seconds"] / e["colmap_seconds"] if e["colmap_seconds"] else None
+        sift = e.get("feature_seconds", 0.0)
+        ratio = (e["own_seconds"] - sift) / e["colmap_seconds"] if e["colmap_seconds"] else None
         name = f"{e['kind']} {e['backend']}"
         lines.append(f"{name:<19}" + "".join(f"{_fmt(e['stage_seconds'].get(s), '.2f'):>9}" for s in stages)
-                     + f"{e['total_seconds']:>8.1f}{e['colmap_seconds']:>8.1f}{_fmt(ratio, '.2f'):>8}"
+                     + f"{e['total_seconds']:>8.1f}{e['colmap_seconds']:>8.1f}{sift:>6.1f}{_fmt(ratio, '.2f'):>8}"
                      f"{_fmt(e['peak_rss_mb'], '.0f'):>9}")
-    lines.append("own/col: everything but pycolmap over pycolmap's time (target < 0.5)")
+    lines.append("colmap: pycolmap's matching and mapping; sift: OpenCV's feature extraction, which took the place")
+    lines.append("of pycolmap's; own/col: everything else over colmap (target 0.1)")
     lines.append("peak MB: the run's peak resident memory (target < 2048 on the interior scene)")
     if any(e["backend"] != "sparse" for e in report["scenes"]) or len({e["backend"] for e in report["scenes"]}) > 1:
         head = f"{'scene':<12}{'backend':<9}{'points':>9}{'PSNR dB':>9}{'SSIM':>7}{'train s':>9}{'GPU MB':>8}  device"
