@@ -49,3 +49,20 @@ def test_pieces_of_one_face_line_a_little_apart_become_one_wall():
     assert len(join_collinear([low, wall("back", (5.21, 3.29), (5.21, 1.59))], WallOptions())) == 2
     across = wall("across", (4.0, 1.2), (6.0, 1.2))
     assert len(join_collinear([low, high, across], WallOptions())) == 3
+
+
+def test_an_l_corner_left_open_beyond_the_reach_closes_when_the_other_end_is_on_the_line():
+    """A sparse scan's far wall seen over its upper 2.5 m only (2.5 m short of the corner, past
+    corner_extend_m); the wall it meets ends on its line: that end is the evidence, and it closes."""
+    side = wall("side", (0.0, 5.0), (0.0, 2.5))
+    front = wall("front", (0.003, 0.0), (6.0, 0.0))  # its end 3 mm off the side's line
+    out = {w.id: w for w in close_corners([side, front], WallOptions())}
+    assert np.allclose(out["side"].end, (0.0, 0.0)) and np.allclose(out["front"].start, (0.0, 0.0))
+    # An end 20 cm off the line is another wall's: left open.
+    off = wall("front", (0.2, 0.0), (6.0, 0.0))
+    out = {w.id: w for w in close_corners([side, off], WallOptions())}
+    assert np.allclose(out["side"].end, (0.0, 2.5))
+    # A wall goes on by at most its own length.
+    short = wall("side", (0.0, 3.5), (0.0, 2.5))
+    out = {w.id: w for w in close_corners([short, front], WallOptions())}
+    assert np.allclose(out["side"].end, (0.0, 2.5))

@@ -271,6 +271,10 @@ class WallOptions:
     corner_extend_m: float = 2.0
     """Two wall ends whose lines meet at most this far ahead of each become a corner there, metres
     (sparse clouds leave a metre or more of a corner without points: little texture, grazing views)."""
+    corner_on_line_m: float = 0.05
+    """Beyond ``corner_extend_m``, a wall end goes on to a corner when the other wall's free end lies
+    this close to its line, metres (an L corner a sparse scan left open 2.5 m: the evidence is the end
+    on the line, not the distance). About a face band: an end farther off is another wall's."""
     snap_angle_deg: float = 5.0
     """A face within this of one of the plan's directions (0 and 90 degrees after orient, or a kept
     oblique one) is turned onto it, degrees (0: off)."""

@@ -51,7 +51,9 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
     points over a metre or more (little texture, grazing views). Pairs are taken cheapest first
     (the summed moves); an extension may not cross another wall. An end left over moves onto a
     non-parallel wall's line when that is within ``corner_snap_m`` of it and of that wall. Before
-    that, an end whose line runs into a closed corner within ``corner_extend_m`` goes on to it.
+    that, an end whose line runs into a closed corner within ``corner_extend_m`` goes on to it; and an
+    end farther from a corner than that goes on to it when the other wall's free end lies on its line
+    (within ``corner_on_line_m``), by at most its own length.
     """
     sin_min = math.sin(math.radians(options.snap_min_angle_deg))
     tol, reach = options.corner_snap_m, max(options.corner_extend_m, options.corner_snap_m)
@@ -84,6 +86,34 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
             new[i], new[j] = wi, wj
             done |= {(i, a), (j, b)}
             corners.append(meet)
+    # An L corner the points left open beyond the reach (a far wall of a sparse scan, seen over part of
+    # its length): the other wall's free end lies on this wall's line ahead of it. That end on the line
+    # is the evidence, not the distance: this wall goes on to it, by at most its own length, crossing
+    # nothing, and that end moves onto the line.
+    for i, a in keys:
+        if (i, a) in done:
+            continue
+        p, d = end_of(new[i], a)
+        ahead = []
+        for j, b in keys:
+            if j == i or (j, b) in done:
+                continue
+            q, e = end_of(new[j], b)
+            if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+                continue
+            t, off = float((q - p) @ d), abs(float((q - p)[0] * d[1] - (q - p)[1] * d[0]))
+            if reach < t <= new[i].length and off <= options.corner_on_line_m:
+                ahead.append((t, j, b))
+        for t, j, b in sorted(ahead):
+            meet = p + t * d
+            if crosses(p, meet, new, {i, j}):
+                break
+            wj = replace_end(new[j], b, meet)
+            if wj.length >= options.min_wall_length_m:
+                new[i], new[j] = replace_end(new[i], a, meet), wj
+                done |= {(i, a), (j, b)}
+                corners.append(meet)
+            break
     # An end whose line runs into a corner already closed there (a wall continuing past a partition's
     # end: its two pieces, each side of the partition, and the piece the points left short) goes on
     # to it, within the same reach: the corner took the partition's end for the other piece.
