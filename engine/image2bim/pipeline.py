@@ -160,6 +160,33 @@ def run_pipeline(images, out, masks=None, options: RunOptions | None = None,
     return _from_cloud_on(stage, ws, options, result, {"backend": backend, "backend_reason": reason}, progress)
 
 
+def pose_warnings(ws) -> str:
+    """Lines naming the strongly matched photo pairs the model contradicts (``poses.consistency``),
+    and the frames left out because placing them did (``poses.mapping``), each ending in a newline;
+    empty when there are none."""
+    from .stages import read_record
+
+    counts = (read_record(ws, "poses") or {}).get("counts", {})
+
+    def named(pairs):
+        return ", ".join(f"{p['frames'][0]} / {p['frames'][1]} ({p['off_deg']:.0f} deg, {p['inliers']} inliers)"
+                         for p in pairs[:3])
+
+    out = ""
+    pairs = counts.get("contradicted_pairs") or []
+    if pairs:
+        out += (f"WARNING: the camera poses contradict {len(pairs)} strongly matched photo pair(s): {named(pairs)}; "
+                "part of the model may be placed wrongly there (take more photos where the walk passes "
+                "between them; report.json, stages: poses)\n")
+    rejected = counts.get("second_pass_rejected") or []
+    if rejected:
+        left = counts.get("unregistered") or []
+        out += (f"WARNING: {len(left)} frame(s) were left out ({', '.join(left[:3])}{' ...' if len(left) > 3 else ''}): "
+                f"placing them contradicted {len(rejected)} strongly matched photo pair(s): {named(rejected)} "
+                "(take more photos where the walk passes between them)\n")
+    return out
+
+
 def cloud_only_options(options: RunOptions) -> RunOptions:
     """A cloud without views: openings by holes (``lift`` needs masks; ``dbscan`` stays when asked),
     door heights from the points alone, and, with no scale cue given, the scale "given" as 1: the

@@ -217,3 +217,17 @@ def test_the_zip_upload_path_of_the_client_reaches_the_same_job_folder(service, 
     assert client.cancel(job["id"])["state"] in ("queued", "running", "cancelled")
     r = requests.get(service.url + "/jobs/%s" % job["id"])
     assert r.status_code == 200
+
+
+def test_the_engines_warnings_are_shown_after_the_photos_registered(monkeypatch):
+    """A model the engine doubts is shown as doubted: its warning lines come with the result."""
+    monkeypatch.setattr(images_import.importer, "format_summary", lambda plan, summary: ["Walls created: 5"])
+    warning = ("WARNING: 27 frame(s) were left out (frame_0000, frame_0001, frame_0002 ...): placing them "
+               "contradicted 3 strongly matched photo pair(s)")
+    result = {"state": "done", "plan": None, "summary": {},
+              "job": {"id": "j1", "images": "C:/photos", "summary": {"warnings": [warning]}},
+              "bim": {"source": {"registered_images": 63, "image_count": 90}}}
+    assert images_import.format_result(result) == [
+        "Engine job j1: C:/photos", "Photos registered: 63 of 90", warning, "Walls created: 5"]
+    result["job"]["summary"] = {"walls": 4}  # an engine from before warnings: none shown
+    assert images_import.format_result(result)[2] == "Walls created: 5"

@@ -286,3 +286,21 @@ def test_clean_run_leftovers_keeps_finished_outputs(tmp_path):
     (tmp_path / "work" / "bim.json").write_text("{}")
     assert clean_run_leftovers(tmp_path) == []
     assert sorted(p.name for p in (tmp_path / "work").rglob("*")) == ["bim.json", "database.db", "sfm"]
+
+
+def test_a_finished_jobs_summary_carries_the_runs_warnings(tmp_path):
+    """What the CLI prints last reaches the add-in: the frames left out and why."""
+    from pathlib import Path
+
+    from image2bim.service.worker import result_summary
+    from image2bim.stages import record_stage
+    from image2bim.workspace import Workspace
+
+    bim = Path(__file__).resolve().parents[2] / "shared_schema" / "examples" / "valid_small_room.json"
+    ws = Workspace(tmp_path / "ws").create()
+    assert result_summary(bim, ws)["warnings"] == [] and result_summary(bim)["warnings"] == []
+    record_stage(ws, "poses", {}, [], 1.0, {"contradicted_pairs": [], "unregistered": ["frame_0011"],
+                                            "second_pass_rejected": [{"frames": ["frame_0010", "frame_0011"],
+                                                                      "inliers": 719, "off_deg": 82.2}]})
+    (line,) = result_summary(bim, ws)["warnings"]
+    assert line.startswith("WARNING: 1 frame(s) were left out (frame_0011): placing them contradicted 1 ")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from ..pipeline import pose_warnings  # noqa: F401  (the run's last lines; also the service's job summary)
+
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="images (or a video) and label masks, or a point cloud -> bim.json",
@@ -165,33 +167,6 @@ def result_summary(result) -> str:
     return (f"walls {len(doc['walls'])}, windows {len(doc['windows'])}, doors {len(doc['doors'])}; {images}; "
             f"backend {result.backend}\n" + pose_warnings(result.workspace) + scale_lines(result.workspace)
             + f"\nbim.json: {result.bim_json}")
-
-
-def pose_warnings(ws) -> str:
-    """Lines naming the strongly matched photo pairs the model contradicts (``poses.consistency``),
-    and the frames left out because placing them did (``poses.mapping``), each ending in a newline;
-    empty when there are none."""
-    from ..stages import read_record
-
-    counts = (read_record(ws, "poses") or {}).get("counts", {})
-
-    def named(pairs):
-        return ", ".join(f"{p['frames'][0]} / {p['frames'][1]} ({p['off_deg']:.0f} deg, {p['inliers']} inliers)"
-                         for p in pairs[:3])
-
-    out = ""
-    pairs = counts.get("contradicted_pairs") or []
-    if pairs:
-        out += (f"WARNING: the camera poses contradict {len(pairs)} strongly matched photo pair(s): {named(pairs)}; "
-                "part of the model may be placed wrongly there (take more photos where the walk passes "
-                "between them; report.json, stages: poses)\n")
-    rejected = counts.get("second_pass_rejected") or []
-    if rejected:
-        left = counts.get("unregistered") or []
-        out += (f"WARNING: {len(left)} frame(s) were left out ({', '.join(left[:3])}{' ...' if len(left) > 3 else ''}): "
-                f"placing them contradicted {len(rejected)} strongly matched photo pair(s): {named(rejected)} "
-                "(take more photos where the walk passes between them)\n")
-    return out
 
 
 def scale_lines(ws) -> str:

@@ -94,15 +94,20 @@ class JobProgress(Progress):
             self.store.write(self.state)
 
 
-def result_summary(bim_path) -> dict:
-    """Counts and scale source of a finished job's bim.json (shown by ``GET /jobs/{id}``)."""
+def result_summary(bim_path, workspace=None) -> dict:
+    """Counts and scale source of a finished job's bim.json (shown by ``GET /jobs/{id}``), and the
+    run's warnings (``pipeline.pose_warnings``: a part of the model that may be placed wrongly, frames
+    left out), one line each, which the CLI prints last and the add-in shows after the import."""
     import json
+
+    from ..pipeline import pose_warnings
 
     doc = json.loads(Path(bim_path).read_text(encoding="utf-8"))
     source = doc.get("source", {})
+    warnings = [line for line in pose_warnings(workspace).splitlines() if line] if workspace is not None else []
     return {"walls": len(doc["walls"]), "doors": len(doc["doors"]), "windows": len(doc["windows"]),
             "registered_images": source.get("registered_images"), "image_count": source.get("image_count"),
-            "scale": source.get("scale")}
+            "scale": source.get("scale"), "warnings": warnings}
 
 
 def run_job(store_root, job_id: str) -> str:
@@ -156,7 +161,7 @@ def _run_claimed(store: JobStore, state) -> None:
                                FlagEvent(store.cancel_flag(job_id)))
         result = run_pipeline(state.images, store.work_dir(job_id), masks=state.masks, options=options,
                               progress=progress)
-        state.summary = result_summary(result.bim_json)
+        state.summary = result_summary(result.bim_json, result.workspace)
         state.summary["seconds"] = round(result.seconds, 2)
         state.state, state.progress = "done", 1.0
         state.messages.append(f"done in {result.seconds:.1f} s")

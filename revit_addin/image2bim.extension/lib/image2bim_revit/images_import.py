@@ -226,6 +226,9 @@ def format_result(result):
     lines = ["Engine job %s: %s" % (job["id"], job.get("images"))]
     source = result["bim"].get("source", {})
     lines.append("Photos registered: %s of %s" % (source.get("registered_images"), source.get("image_count")))
+    # The engine's warnings (a part of the model that may be placed wrongly, photos left out) are
+    # the modeller's to see before trusting the walls.
+    lines += list((job.get("summary") or {}).get("warnings") or [])
     lines += importer.format_summary(result["plan"], result["summary"])
     return lines
 
