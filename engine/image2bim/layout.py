@@ -37,6 +37,7 @@ from .artifacts.openings import load_openings
 from .artifacts.walls import Wall, load_dropped, load_walls
 from .errors import StageError
 from .geometry.plan import Grid, polygon_area, snap_outline
+from .geometry.robust import weighted_median
 from .options import LayoutOptions
 from .progress import Progress
 from .stages import fingerprint, is_fresh, record_stage
@@ -132,10 +133,7 @@ def walls_top(walls: list[Wall], floor_z: float) -> float:
     above = tops > floor_z
     if not above.any():
         return float(tops.max())
-    tops, lengths = tops[above], lengths[above]
-    order = np.argsort(tops)
-    cum = np.cumsum(lengths[order])
-    return float(tops[order][np.searchsorted(cum, 0.5 * cum[-1])])
+    return weighted_median(tops[above], lengths[above])
 
 
 def _level_of(z: float, levels: list[dict]) -> dict:

@@ -39,3 +39,11 @@ def test_weights_make_a_coarse_measurement_count_less():
     x = [0.96, 1.0, 1.04, 1.12]
     even, weighted = biweight_location(x), biweight_location(x, weights=[1, 1, 1, 1 / 16])
     assert even > 1.02 and weighted == pytest.approx(1.0, abs=0.005)
+
+
+def test_the_weighted_median_is_the_value_where_half_the_weight_is_reached():
+    from image2bim.geometry.robust import weighted_median
+
+    assert weighted_median([3.0, 1.0, 2.0], [1.0, 1.0, 1.0]) == 2.0
+    assert weighted_median([1.0, 2.0, 10.0], [1.0, 1.0, 5.0]) == 10.0  # the heavy value wins
+    assert weighted_median([1.0, 2.0], [1.0, 1.0]) == 1.0  # the lower one at an even split, never between

@@ -19,6 +19,16 @@ MAD_TO_SIGMA = 1.4826
 BIWEIGHT_C = 4.685
 
 
+def weighted_median(values, weights) -> float:
+    """The lower weighted median of the 1-D ``values``: the smallest value at which the cumulative
+    weight, in value order, reaches half the total (one of the values, never between two)."""
+    x = np.asarray(values, dtype=float).ravel()
+    w = np.asarray(weights, dtype=float).ravel()
+    order = np.argsort(x)
+    cum = np.cumsum(w[order])
+    return float(x[order][np.searchsorted(cum, 0.5 * cum[-1])])
+
+
 def biweight_location(values, c: float = BIWEIGHT_C, iterations: int = 20, weights=None) -> float:
     """Tukey's biweight location of the 1-D ``values``, started at their median, the scale held at
     their scaled MAD; the median itself when fewer than 3 values or a MAD of 0 (most values equal).

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..artifacts.masks import read_mask
 from ..geometry.camera import Pose, View, project
+from ..geometry.robust import weighted_median
 from ..labels import DOOR
 from ..options import OrientOptions
 from ..workspace import Workspace
@@ -223,9 +224,7 @@ def robust_edge(per_view: dict, options: OrientOptions) -> tuple[float, float] |
     keep = np.abs(r) <= options.door_mask_outlier_mads * mad
     h, size = h[keep], size[keep]
     w = 1.0 / size ** 2
-    order = np.argsort(h)
-    cum = np.cumsum(w[order])
-    edge = float(h[order][np.searchsorted(cum, 0.5 * cum[-1])])
+    edge = weighted_median(h, w)
     r = (h - edge) / size
     sigma_px = float(np.std(r, ddof=1)) if len(h) >= 2 else 0.0
     return edge, MEDIAN_SE_FACTOR * sigma_px / math.sqrt(float(np.sum(w)))

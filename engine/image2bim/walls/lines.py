@@ -33,6 +33,7 @@ import numpy as np
 
 from ..artifacts.walls import Wall
 from ..geometry.camera import View, pixel_rays
+from ..geometry.robust import weighted_median
 from ..options import WallOptions
 from .boundaries import Piece, fit_piece, lift
 
@@ -151,9 +152,7 @@ def _face(pieces: list[Piece], options: WallOptions) -> Face | None:
         wts.append(float(len(d)))
         scatter.append(math.sqrt(float(w @ (d - o) ** 2 / w.sum()) / max(len(d) - 1, 1)))
     offs, wts, scatter = np.array(offs), np.array(wts), np.array(scatter)
-    order = np.argsort(offs)
-    cum = np.cumsum(wts[order])
-    median = float(offs[order][np.searchsorted(cum, 0.5 * cum[-1])])
+    median = weighted_median(offs, wts)
     keep = np.abs(offs - median) <= options.boundary_merge_m
     views = [v for v, k in zip(per_view, keep) if k]
     if not views:
