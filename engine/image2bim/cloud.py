@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .artifacts.cloud import LabelledCloud, write_cloud
-from .artifacts.masks import read_mask
+from .artifacts.masks import read_masks
 from .artifacts.sfm import INVALID_POINT3D_ID, model_dir, model_files, read_observations, read_points
 from .errors import StageError
 from .labels import CLASS_NAMES
@@ -99,12 +99,12 @@ def build_labelled_cloud(ws: Workspace, options: CloudOptions = CloudOptions(),
 
 def _votes(ws: Workspace, model: Path, point_ids: np.ndarray, progress: Progress) -> np.ndarray:
     """(n, NUM_CLASSES) int64 votes of the masks for the points ``point_ids`` (sorted)."""
-    observations = read_observations(model)
+    observations = [(name, obs[obs["point3D_id"] != INVALID_POINT3D_ID]) for name, obs in read_observations(model)]
+    observations = [(name, obs) for name, obs in observations if len(obs)]
     votes = np.zeros(len(point_ids) * NUM_CLASSES, dtype=np.int64)
-    for i, (name, obs) in enumerate(observations):
+    masks = read_masks(ws, ((Path(name).stem, None) for name, _ in observations))
+    for i, ((name, obs), mask) in enumerate(zip(observations, masks)):
         progress.update(i + 1, len(observations), "votes")
-        obs = obs[obs["point3D_id"] != INVALID_POINT3D_ID]
-        mask = read_mask(ws, Path(name).stem) if len(obs) else None
         if mask is None:
             continue
         h, w = mask.shape

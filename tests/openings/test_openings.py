@@ -334,3 +334,24 @@ def test_a_far_view_weighs_less_and_a_close_up_at_most_twice_a_typical_view():
     assert w[3] / w[0] == pytest.approx(2 / 101, rel=1e-6)  # ten times coarser: about a fiftieth
     assert w[4] / w[0] == pytest.approx(2 / 1.01, rel=1e-6)  # ten times finer: at most twice
     assert w[5] == w[0]  # no footprint: a typical view
+
+
+def test_components_are_taken_in_the_raster_order_of_their_first_pixel_whatever_box_is_labelled():
+    """OpenCV's numbering of components moves with the origin of the box it labels; the rectangles
+    (and so the openings' grouping) must not."""
+    from image2bim.openings.lift import _raster_order
+
+    mask = np.zeros((40, 60), np.uint8)
+    mask[20:30, 3:9] = 1  # first pixel (20, 3)
+    mask[5:12, 40:50] = 1  # (5, 40): first in raster order
+    mask[7:15, 10:14] = 1  # (7, 10)
+    mask[20:22, 30:58] = 1  # (20, 30): on the row of the first one, to its right
+    firsts = []
+    for x0, y0 in ((0, 0), (1, 3), (3, 5)):
+        count, comp, stats, _ = cv2.connectedComponentsWithStats(mask[y0:, x0:], connectivity=8)
+        stats[:, 0] += x0
+        stats[:, 1] += y0
+        order = _raster_order(comp, stats, list(range(1, count)), (x0, y0))
+        firsts.append([(int(stats[c, 1]), int(stats[c, 0])) for c in order])
+    assert firsts[0] == [(5, 40), (7, 10), (20, 3), (20, 30)]
+    assert firsts[1] == firsts[0] and firsts[2] == firsts[0]

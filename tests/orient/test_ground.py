@@ -59,7 +59,13 @@ def _scene(bushes=()):
         z = rng.uniform(0.4, HEIGHT, 1500)  # SfM found nothing on the lowest 0.4 m
         xy = a + s[:, None] * (b - a) + rng.normal(0, 0.005, (1500, 2))
         pts.append(np.column_stack([xy, z]))
-    return SimpleNamespace(views=views, mask=masks.get), np.concatenate(pts)
+    return _Masks(views, masks), np.concatenate(pts)
+
+
+def _Masks(views, by_name):
+    """Stands in for ``MaskViews``: the views and their masks in memory."""
+    return SimpleNamespace(views=views, mask=by_name.get, each=lambda vs: (by_name.get(v.name) for v in vs),
+                           by_name=by_name)
 
 
 def test_the_ground_is_where_the_masks_show_the_walls_foot_not_the_lowest_wall_point():
@@ -84,7 +90,7 @@ def test_bushes_in_front_of_the_walls_do_not_lift_the_ground():
 
 def test_no_ground_without_enough_views_showing_the_foot():
     masks, walls = _scene()
-    few = SimpleNamespace(views=masks.views[:2], mask=masks.mask)
+    few = _Masks(masks.views[:2], masks.by_name)
     assert ground_from_masks(few, walls, OrientOptions()) is None
     assert ground_from_masks(masks, walls, OrientOptions(ground_min_views=13)) is None
 

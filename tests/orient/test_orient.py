@@ -223,13 +223,16 @@ def test_door_edges_read_off_the_masks_of_a_rendered_room(tmp_path):
 def test_the_door_cue_reads_each_mask_once_and_keeps_no_more_than_its_budget(tmp_path, monkeypatch):
     """A 12 MP mask is 12 MB: keeping the masks of 100 photos took 1.2 GB. With room to keep none,
     each view's mask is still read only once for every door and line, and the scale is the same."""
+    from image2bim.artifacts import masks
     from image2bim.orient import door_masks
 
     ws, a, h = _rendered_room(tmp_path)
     kept = orient_and_scale(ws, OrientOptions(door_height_m=h)).alignment
     reads = []
-    real = door_masks.read_mask
-    monkeypatch.setattr(door_masks, "read_mask", lambda ws_, name: reads.append(name) or real(ws_, name))
+    real = masks.read_mask
+    counted = lambda ws_, name, size=None: reads.append(name) or real(ws_, name, size)  # noqa: E731
+    monkeypatch.setattr(door_masks, "read_mask", counted)
+    monkeypatch.setattr(masks, "read_mask", counted)  # as read_masks reads them, one ahead
     monkeypatch.setattr(door_masks, "MASK_CACHE_BYTES", 0)
     ws.stage_record("orient").unlink()  # run again, not skipped
     rerun = orient_and_scale(ws, OrientOptions(door_height_m=h))

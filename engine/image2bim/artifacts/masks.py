@@ -7,6 +7,9 @@ Unlike the other workspace files, a mask that cannot be read is an ``InputError`
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from ..errors import InputError
@@ -31,3 +34,26 @@ def read_mask(ws: Workspace, name: str, size: tuple[int, int] | None = None) -> 
         raise InputError(f"{path}: mask is {mask.shape[1]}x{mask.shape[0]} but the camera of {name} "
                          f"is {size[0]}x{size[1]}")
     return mask
+
+
+def read_masks(ws: Workspace, wanted: Iterable[tuple[str, tuple[int, int] | None]]) -> Iterator[np.ndarray | None]:
+    """``read_mask`` for each (name, size) of ``wanted``, in order, the next one decoding in a thread
+    while the caller works on this one (OpenCV's decoder lets go of the GIL). A 12 MP mask takes
+    60 ms to decode, and the cloud, walls and openings stages each read every view's mask in turn.
+
+    At most two masks are held at once. An unreadable mask raises where ``read_mask`` would have,
+    after the masks before it were yielded.
+    """
+    wanted = iter(wanted)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        nxt = next(wanted, None)
+        pending = None if nxt is None else pool.submit(read_mask, ws, *nxt)
+        while pending is not None:
+            nxt = next(wanted, None)
+            current, pending = pending, (None if nxt is None else pool.submit(read_mask, ws, *nxt))
+            try:
+                yield current.result()
+            except BaseException:
+                if pending is not None:
+                    pending.cancel()
+                raise

@@ -22,18 +22,71 @@ def image_up(view: View, pixels: np.ndarray) -> np.ndarray:
     return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
 
 
+class LabelEdges:
+    """Every pair of neighbouring pixels of a mask whose labels differ, found once per mask.
+
+    A mask of 12 MP has a few tens of thousands of such pairs; the contacts of each pair of labels
+    (``contact_pixels``) are picked from them, instead of comparing the whole image again for each
+    pair of labels and each direction (which took 0.4 s per kind and view at 12 MP).
+    ``pairs[axis]``: (rows, cols, label_a, label_b) of the pairs (v, u)-(v + 1, u) for axis 0 and
+    (v, u)-(v, u + 1) for axis 1, in row-major order.
+    """
+
+    def __init__(self, mask: np.ndarray):
+        self.mask = mask
+        self.pairs = []
+        for axis in (0, 1):
+            a = mask[:-1, :] if axis == 0 else mask[:, :-1]
+            b = mask[1:, :] if axis == 0 else mask[:, 1:]
+            rows, cols = _differ(a, b)
+            rb, cb = (rows + 1, cols) if axis == 0 else (rows, cols + 1)
+            self.pairs.append((rows, cols, mask[rows, cols], mask[rb, cb]))
+
+    def clear(self, rows: np.ndarray, cols: np.ndarray, upper: int, lower: int, r: int) -> np.ndarray:
+        """Whether each pixel (rows, cols) has no pixel of a third label (neither ``upper`` nor
+        ``lower``) within the (2r + 1)-pixel box around it, and lies at least ``r`` pixels inside the
+        image (the border may hide what lies beyond it)."""
+        h, w = self.mask.shape
+        if r <= 0:
+            m = self.mask[rows, cols]
+            return (m == upper) | (m == lower)
+        ok = (rows >= r) & (rows < h - r) & (cols >= r) & (cols < w - r)
+        rr, cc = rows[ok], cols[ok]
+        inner = np.ones(len(rr), bool)
+        for dv in range(-r, r + 1):
+            for du in range(-r, r + 1):
+                m = self.mask[rr + dv, cc + du]
+                inner &= (m == upper) | (m == lower)
+        ok[ok] = inner
+        return ok
+
+
+def _differ(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices where two same-shape label images differ, in row-major order (as
+    ``np.nonzero``; OpenCV's compare and findNonZero are 15 times faster on a 12 MP mask)."""
+    import cv2
+
+    if a.dtype in (np.uint8, np.uint16, np.int16, np.int32) and a.size:
+        found = cv2.findNonZero(cv2.compare(a, b, cv2.CMP_NE))
+        if found is None:
+            return np.zeros(0, np.intp), np.zeros(0, np.intp)
+        found = found.reshape(-1, 2).astype(np.intp)
+        return found[:, 1], found[:, 0]
+    return np.nonzero(a != b)
+
+
 def contact_pixels(mask: np.ndarray, view: View, upper: int | None, lower: int, clear_px: int,
-                   max_tilt_deg: float, looking: int = 0) -> tuple[np.ndarray, np.ndarray]:
+                   max_tilt_deg: float, looking: int = 0,
+                   edges: LabelEdges | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The contacts of label ``upper`` above label ``lower``: pixel points (n, 2) on the edge between
     the two pixels, and a (h, w) bool image marking the lower pixel of each (for the runs).
     ``clear_px``: no pixel of a third label within this (``boundary_clear_px``); ``max_tilt_deg``: the
     upper pixel lies within this of the image's up direction (``boundary_max_tilt_deg``).
     ``looking`` -1 (or 1): only contacts whose ray from the camera goes down (up) in the world.
+    ``edges``: the mask's ``LabelEdges``, when several pairs of labels are read from one mask.
 
     ``upper`` None: ``lower`` pixels on the image's top row whose up direction leaves the image (the
     highest wall seen there; no clearance rule)."""
-    import cv2
-
     h, w = mask.shape
     marks = np.zeros((h, w), bool)
     if upper is None:
@@ -42,23 +95,20 @@ def contact_pixels(mask: np.ndarray, view: View, upper: int | None, lower: int, 
         keep = image_up(view, pts)[:, 1] < -np.cos(np.radians(max_tilt_deg))
         marks[0, cols[keep]] = True
         return pts[keep], marks
-    other = ((mask != upper) & (mask != lower)).astype(np.uint8)
+    edges = edges if edges is not None else LabelEdges(mask)
     r = int(clear_px)
-    clear = cv2.dilate(other, np.ones((2 * r + 1, 2 * r + 1), np.uint8)) == 0 if r > 0 else other == 0
-    if r > 0:  # the image border may hide what lies beyond it
-        clear[:r], clear[-r:], clear[:, :r], clear[:, -r:] = False, False, False, False
     cos_tilt = np.cos(np.radians(max_tilt_deg))
     out, lows = [], []
     # Vertical neighbours (v, v + 1) and horizontal ones (u, u + 1); ``towards`` is the image step from
     # the lower-label pixel to the upper-label one.
     for axis in (0, 1):
-        a = mask[:-1, :] if axis == 0 else mask[:, :-1]
-        b = mask[1:, :] if axis == 0 else mask[:, 1:]
-        ca = clear[:-1, :] if axis == 0 else clear[:, :-1]
-        cb = clear[1:, :] if axis == 0 else clear[:, 1:]
+        all_rows, all_cols, la, lb = edges.pairs[axis]
         for first_upper in (True, False):
-            hit = ((a == upper) & (b == lower)) if first_upper else ((a == lower) & (b == upper))
-            rows, cols = np.nonzero(hit & ca & cb)
+            hit = ((la == upper) & (lb == lower)) if first_upper else ((la == lower) & (lb == upper))
+            rows, cols = all_rows[hit], all_cols[hit]
+            rb, cb = (rows + 1, cols) if axis == 0 else (rows, cols + 1)
+            keep = edges.clear(rows, cols, upper, lower, r) & edges.clear(rb, cb, upper, lower, r)
+            rows, cols = rows[keep], cols[keep]
             if not len(rows):
                 continue
             if axis == 0:
@@ -88,6 +138,9 @@ def runs(pixels: np.ndarray, marks: np.ndarray, view: View, split_px: float) -> 
 
     if not len(pixels):
         return []
+    # The whole image is labelled, not the box around the marks: cv2 numbers the runs in an order that
+    # a box with another origin changes (its 2 x 2 blocks and stripes move), and the runs' order
+    # reaches the walls (a 640 x 480 room's walls moved when it did).
     _, comp = cv2.connectedComponents(marks.astype(np.uint8), connectivity=8)
     # Each contact's lower pixel lies within half a pixel of it, below; its label names its run.
     up = image_up(view, pixels)

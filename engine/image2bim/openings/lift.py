@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..artifacts.alignment import load_world_cloud, load_world_views
-from ..artifacts.masks import read_mask
+from ..artifacts.masks import read_masks
 from ..errors import StageError
 from ..geometry.camera import Intrinsics, pixel_rays
 from ..geometry.robust import biweight_location
@@ -80,34 +80,42 @@ def _rectangles(ws, walls, views, options, progress) -> tuple[list[Rect], list[i
 
     Returns the rectangles, the indices of the views that have a mask, and per kind the count of
     components whose ray met no wall. A mask that is not single-channel, or not the camera's size,
-    is an InputError naming it (``artifacts.masks.read_mask``).
+    is an InputError naming it (``artifacts.masks.read_mask``, through ``read_masks``).
     """
     import cv2
 
     rects: list[Rect] = []
     seen_views = []
     unhosted = {"window": 0, "door": 0}
-    for vi, view in enumerate(views):
+    wanted = ((view.name, (view.intrinsics.width, view.intrinsics.height)) for view in views)
+    for vi, (view, mask) in enumerate(zip(views, read_masks(ws, wanted))):
         progress.update(vi, len(views), view.name)
         k = view.intrinsics
-        mask = read_mask(ws, view.name, (k.width, k.height))
         if mask is None:
             continue
         seen_views.append(vi)
         for cls, kind in KINDS.items():
             binary = (mask == cls).astype(np.uint8)
-            if not binary.any():
+            # Only the box around the class's pixels is labelled (a 12 MP mask took 57 ms a class);
+            # stats and centroids are moved back to the image's pixels, ``comp`` stays the box's.
+            x0, y0, w, h = cv2.boundingRect(binary)
+            if not w:
                 continue
-            count, comp, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
+            count, comp, stats, centroids = cv2.connectedComponentsWithStats(binary[y0:y0 + h, x0:x0 + w],
+                                                                             connectivity=8)
+            stats[:, 0] += x0
+            stats[:, 1] += y0
+            centroids += (x0, y0)
             big = [ci for ci in range(1, count) if stats[ci, cv2.CC_STAT_AREA] >= options.min_component_px]
             if not big:
                 continue
+            big = _raster_order(comp, stats, big, (x0, y0))
             # The centroid pixel's ray picks the wall; pixel indices are at +0.5 in camera coordinates.
             o, d = pixel_rays(k, view.pose, centroids[big] + 0.5)
             hosts, _, sides = first_wall_hits(walls, o, d, options.wall_extent_margin_m)
             for ci, wi, side in zip(big, hosts, sides):
                 rect = None if wi < 0 else lift_component(walls[wi], int(wi), view, vi, kind, comp, ci,
-                                                           stats[ci], options, int(side))
+                                                           stats[ci], options, int(side), (x0, y0))
                 if rect is None:
                     unhosted[kind] += 1
                 else:
@@ -115,6 +123,20 @@ def _rectangles(ws, walls, views, options, progress) -> tuple[list[Rect], list[i
     if not seen_views:
         raise StageError(STAGE, f"none of the {len(views)} registered views has a mask in {ws.masks}")
     return rects, seen_views, unhosted
+
+
+def _raster_order(comp: np.ndarray, stats: np.ndarray, which: list[int], origin: tuple[int, int]) -> list[int]:
+    """Components ``which`` ordered by their first pixel in the image's raster order. OpenCV numbers
+    components in an order that depends on the box it labels (its 2 x 2 blocks and parallel stripes
+    move with the box's origin); the rectangles' order reaches the openings' grouping."""
+    import cv2
+
+    def first(ci):
+        top, left, width = stats[ci, cv2.CC_STAT_TOP], stats[ci, cv2.CC_STAT_LEFT], stats[ci, cv2.CC_STAT_WIDTH]
+        row = comp[top - origin[1], left - origin[0]:left - origin[0] + width]
+        return int(top), int(left + np.argmax(row == ci))
+
+    return sorted(which, key=first)
 
 
 def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> tuple[dict | None, dict | None]:
@@ -182,14 +204,17 @@ def _precision(rects: list[Rect], axis: int) -> np.ndarray:
     return 1.0 / (fp ** 2 + typical ** 2)
 
 
-def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, options, side: int = 1) -> Rect | None:
+def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, options, side: int = 1,
+                   origin: tuple[int, int] = (0, 0)) -> Rect | None:
     """Component ``ci`` of ``comp`` lifted onto ``wall``'s face (``side`` -1: a thick wall's other
-    face, seen from behind): a rectangle in the wall's coordinates (u, z), the same from either side."""
+    face, seen from behind): a rectangle in the wall's coordinates (u, z), the same from either side.
+    ``stat`` is in the image's pixels; ``comp`` labels the box of them whose top-left is ``origin``."""
     import cv2
 
     k: Intrinsics = view.intrinsics
     x0, y0, w, h = (int(stat[j]) for j in range(4))
-    roi = (comp[y0:y0 + h, x0:x0 + w] == ci).astype(np.uint8)
+    cx, cy = x0 - origin[0], y0 - origin[1]
+    roi = (comp[cy:cy + h, cx:cx + w] == ci).astype(np.uint8)
     contours, _ = cv2.findContours(roi, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
     px = np.concatenate([c.reshape(-1, 2) for c in contours]) + [x0, y0]
     b = options.border_px
@@ -207,11 +232,11 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
     uz_all[good] = wall.to_wall(o[good] + d[good] * t[good, None])[:, :2]
     uz, border = uz_all[good], corner_border[good]
     per_px = uz_all.reshape(-1, 4, 2)
-    with np.errstate(invalid="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)
-        lo_px, hi_px = np.nanmin(per_px, axis=1), np.nanmax(per_px, axis=1)  # (pixels, 2): u, z
-        # A pixel's footprint on the wall along u and z (long along u at a grazing view), metres.
-        footprint = np.nanmedian(hi_px - lo_px, axis=0)
+    if good.all():  # the usual case; the NaN-aware reductions below cost 1 ms a component
+        lo_px, hi_px = per_px.min(axis=1), per_px.max(axis=1)
+        footprint = np.median(hi_px - lo_px, axis=0)
+    else:
+        lo_px, hi_px, footprint = _squares_with_misses(per_px)
     box = outline_box(lo_px, hi_px, footprint, lowest_bottom=kind == "door")
     valid = np.ones(4, bool)
     if border.any():
@@ -227,6 +252,16 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
             covered = len(np.unique(np.clip(bins, 0, _EDGE_BINS - 1)))
             valid[e] = covered >= 0.5 * _EDGE_BINS
     return Rect(vi, kind, wi, box, valid, int(stat[4]), np.asarray(footprint, float))
+
+
+def _squares_with_misses(per_px: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each boundary pixel's least and greatest u and z on the wall ((pixels, 2) each) from its
+    corners' (pixels, 4, 2), NaN where rays missed, and a pixel's median footprint along u and z
+    (long along u at a grazing view), metres."""
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lo_px, hi_px = np.nanmin(per_px, axis=1), np.nanmax(per_px, axis=1)
+        return lo_px, hi_px, np.nanmedian(hi_px - lo_px, axis=0)
 
 
 def outline_box(lo_px: np.ndarray, hi_px: np.ndarray, footprint: np.ndarray, lowest_bottom: bool = False) -> np.ndarray:

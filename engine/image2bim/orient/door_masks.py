@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..artifacts.masks import read_mask
+from ..artifacts.masks import read_mask, read_masks
 from ..geometry.camera import Pose, View, project
 from ..geometry.robust import weighted_median
 from ..labels import DOOR
@@ -50,7 +50,15 @@ class _MaskCache:
     def get(self, name: str) -> np.ndarray | None:
         if name in self.masks:
             return self.masks[name]
-        mask = read_mask(self.ws, name)
+        return self._keep(name, read_mask(self.ws, name))
+
+    def each(self, names: list[str]):
+        """The masks of ``names`` in order; those not kept decode one ahead (``read_masks``)."""
+        fresh = read_masks(self.ws, ((name, None) for name in names if name not in self.masks))
+        for name in names:
+            yield self.masks[name] if name in self.masks else self._keep(name, next(fresh))
+
+    def _keep(self, name: str, mask: np.ndarray | None) -> np.ndarray | None:
         size = 0 if mask is None else int(mask.nbytes)
         if self.nbytes + size <= MASK_CACHE_BYTES:
             self.masks[name] = mask
@@ -73,6 +81,10 @@ class MaskViews:
     def mask(self, name: str) -> np.ndarray | None:
         return self._cache.get(name)
 
+    def each(self, views: list[View]):
+        """The masks of ``views`` in order, the next decoding while the caller reads this one."""
+        return self._cache.each([v.name for v in views])
+
     def door_edges(self, door: np.ndarray, walls: np.ndarray, options: OrientOptions) -> "Edges | None":
         """A door's top and bottom edges read off the masks (``Edges``, sfm units), or None.
 
@@ -92,19 +104,19 @@ class MaskViews:
         door and line (a 12 MP mask is 12 MB, too many to keep them all)."""
         setups = [_DoorLines.of(door, walls, options) if self.views else None for door in doors]
         found: list[dict] = [{} for _ in doors]  # per door: (line, view) -> (top, bottom) reads
+        seen_by = {}  # per view index: (door, line, its pixels, which are inside) whose middle it sees
         for vi, v in enumerate(self.views):
             k = v.intrinsics
-            seen = []  # (door, line, its pixels, which are inside) whose middle this view sees
             for d, lines in enumerate(setups):
                 for li, (line, _) in enumerate(lines.lines if lines is not None else []):
                     uv, depth = project(line, k, v.pose)
                     inside = (depth > 0) & (uv[:, 0] >= 1) & (uv[:, 1] >= 1) & (uv[:, 0] < k.width - 1) & \
                         (uv[:, 1] < k.height - 1)
                     if inside[lines.mid]:
-                        seen.append((d, li, uv, inside))
-            if not seen:
-                continue
-            mask = self.mask(v.name)
+                        seen_by.setdefault(vi, []).append((d, li, uv, inside))
+        looking = list(seen_by)
+        for vi, mask in zip(looking, self.each([self.views[vi] for vi in looking])):
+            seen, k = seen_by[vi], self.views[vi].intrinsics
             if mask is None or mask.shape != (k.height, k.width):
                 continue
             for d, li, uv, inside in seen:

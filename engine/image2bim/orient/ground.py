@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..geometry.camera import View, pixel_rays, project
-from ..geometry.contacts import contact_pixels, image_up, runs
+from ..geometry.contacts import LabelEdges, contact_pixels, image_up, runs
 from ..labels import BACKGROUND, FLOOR, WALL
 from ..options import OrientOptions
 from .door_masks import MaskViews
@@ -66,8 +66,7 @@ def ground_from_masks(masks: MaskViews, walls: np.ndarray, options: OrientOption
         walls = walls[np.random.default_rng(options.seed).choice(len(walls), options.max_normal_points,
                                                                  replace=False)]
     points, shown = [], []  # per view showing feet: its runs' foot points, and the view
-    for view in masks.views:
-        mask = masks.mask(view.name)
+    for view, mask in zip(masks.views, masks.each(masks.views)):
         k = view.intrinsics
         if mask is None or mask.shape != (k.height, k.width):
             continue
@@ -204,9 +203,10 @@ def view_feet(mask: np.ndarray, view: View, walls: np.ndarray, options: OrientOp
     uv, depth, pts = uv[seen], depth[seen], walls[seen]
     band_px = options.ground_band_px_fraction * k.height
     out = []
+    edges = LabelEdges(mask)
     for lower in (BACKGROUND, FLOOR):
         pixels, marks = contact_pixels(mask, view, WALL, lower, options.ground_clear_px,
-                                       options.ground_max_tilt_deg, looking=-1)
+                                       options.ground_max_tilt_deg, looking=-1, edges=edges)
         for idx in runs(pixels, marks, view, options.ground_split_px):
             if len(idx) < options.ground_min_pixels:
                 continue

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..artifacts.masks import read_mask
+from ..artifacts.masks import read_masks
 from ..geometry.camera import View, pixel_rays
-from ..geometry.contacts import contact_pixels, runs
+from ..geometry.contacts import LabelEdges, contact_pixels, runs
 from ..labels import BACKGROUND, CEILING, FLOOR, WALL
 from ..options import WallOptions
 
@@ -120,14 +120,15 @@ def view_pieces(ws, views: list[View], floor_z: float, options: WallOptions,
     """
     pieces, heads = [], {}
     kinds = {k: v for k, v in KINDS.items() if sky or k != "sky"}
-    for vi, view in enumerate(views):
-        mask = read_mask(ws, view.name, (view.intrinsics.width, view.intrinsics.height))
+    wanted = ((view.name, (view.intrinsics.width, view.intrinsics.height)) for view in views)
+    for vi, (view, mask) in enumerate(zip(views, read_masks(ws, wanted))):
         if mask is None:
             continue
         heads[vi] = {}
+        edges = LabelEdges(mask)
         for kind, (upper, lower) in kinds.items():
             pixels, marks = contact_pixels(mask, view, upper, lower, options.boundary_clear_px,
-                                           options.boundary_max_tilt_deg, LOOKING[kind])
+                                           options.boundary_max_tilt_deg, LOOKING[kind], edges)
             if kind in ("wall_top", "sky"):
                 heads[vi][kind] = [pixels] if len(pixels) else []
                 continue
