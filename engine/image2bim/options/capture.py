@@ -134,6 +134,23 @@ class PosesOptions:
     little floor, furniture or a corner."""
     weak_view_min_inliers: int = 15
     """Second pass: 2D-3D inliers that place a view (COLMAP's first pass asks for 30)."""
+    join_models: bool = True
+    """When mapping ends with several models (a walk through a doorway that few points link), join
+    the others to the largest through their common points (``poses.join``) before the second pass."""
+    join_min_inliers: int = 12
+    """Points that two models share (seen in one photo of each, or a common photo) that must land
+    within ``join_max_reproj_px`` once the smaller is moved onto the larger, for a join: at least this
+    many, and at least ``join_min_inlier_ratio`` of those shared. Apartment 31's two models share 34
+    points through its doorway, 29 of them agree. A join is also set aside when the joined model
+    contradicts strongly matched pairs (``check_max_rotation_deg``)."""
+    join_min_inlier_ratio: float = 0.5
+    """See ``join_min_inliers``."""
+    join_max_reproj_px: float = 4.0
+    """A shared point agrees with the join when the larger model's photo sees it within this."""
+    join_rounds: int = 3
+    """Rounds of triangulation and bundle adjustment (robust, Cauchy loss) of a joined model: on an
+    apartment walk (seed 31) the camera centres were 22, 7 and 7 mm from the truth at most after one,
+    two and three rounds (a plain loss: 35 and 26 mm, as bad matches across the join pulled)."""
     num_threads: int = 1
     """pycolmap mapping threads; 1 with a fixed seed makes a run repeat exactly."""
     feature_threads: int = -1

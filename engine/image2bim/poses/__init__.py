@@ -95,12 +95,17 @@ def check_options(options: PosesOptions) -> None:
     for name, low, high in (("max_image_size", 0, 100_000), ("max_num_features", 0, 65_536),
                             ("features_per_megapixel", 1, 100_000), ("min_num_features", 1, 65_536),
                             ("weak_view_min_inliers", 6, 10_000), ("match_cache_images", 1, 100_000),
-                            ("check_min_inliers", 1, 1_000_000)):
+                            ("check_min_inliers", 1, 1_000_000), ("join_min_inliers", 3, 1_000_000),
+                            ("join_rounds", 1, 20)):
         value = getattr(options, name)
         if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
             raise InputError(f"--{name.replace('_', '-')}: expected an integer {low}..{high}, got {value!r}")
     if 0 < options.max_image_size < 64:
         raise InputError(f"--max-image-size: {options.max_image_size} px is too small for features (0: full size)")
+    if not 0.0 <= options.join_min_inlier_ratio <= 1.0:
+        raise InputError(f"poses: join_min_inlier_ratio must be in 0..1, got {options.join_min_inlier_ratio!r}")
+    if not 0.0 < options.join_max_reproj_px <= 100.0:
+        raise InputError(f"poses: join_max_reproj_px must be in (0, 100], got {options.join_max_reproj_px!r}")
     if not 0.0 < options.check_max_rotation_deg <= 180.0:
         raise InputError(f"poses: check_max_rotation_deg must be in (0, 180], got {options.check_max_rotation_deg!r}")
     if not 0.0 <= options.min_pair_similarity <= 1.0 or not 0.0 < options.sift_contrast_threshold < 1.0:
@@ -192,7 +197,9 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
               "pairs_verified": match.pairs_verified, "pairs_skipped": match.pairs_skipped,
               "contradicted_pairs": contradicted,
               "second_pass_rejected": mapped.second_pass_rejected or [],
-              "registered_first_pass": mapped.first_pass, "registered_second_pass": mapped.second_pass,
+              "registered_first_pass": mapped.first_pass, "registered_joined": mapped.joined_images,
+              "joined_models": [j.as_dict() for j in mapped.joined], "join_set_aside": list(mapped.join_set_aside),
+              "registered_second_pass": mapped.second_pass,
               "seconds_extraction": 0.0 if match.reused else round(match.extraction_seconds, 4),
               "seconds_matching": 0.0 if match.reused else round(match.matching_seconds, 4),
               "seconds_mapping": round(mapped.seconds, 4)}

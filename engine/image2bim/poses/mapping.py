@@ -2,7 +2,8 @@
 
 ``incremental_map`` runs pycolmap's incremental mapper (``num_threads`` and ``seed`` from the
 options: one thread and a fixed seed make it repeat exactly), keeps the model with the most
-registered images and registers the frames left over into it in a second pass; ``write_model``
+registered images, joins the other models onto it (``poses.join``) and registers the frames left
+over into it in a second pass; ``write_model``
 puts it in place as ``sfm/0`` by renaming a complete folder. ``colmap_log`` quiets pycolmap's INFO lines, ``cancel_watch`` forwards a job's cancel to pycolmap.
 """
 
@@ -22,6 +23,7 @@ from ..errors import Cancelled
 from ..geometry.camera import Intrinsics, Pose, View
 from ..progress import Progress
 from ..workspace import Workspace
+from .join import join_models
 
 
 @contextmanager
@@ -94,12 +96,21 @@ class MappingRun:
     second_pass_rejected: list | None = None
     """The strongly matched pairs a second pass contradicted (``poses.consistency``), when its model
     was set aside for the first pass's for that reason; else None."""
+    joined: list = ()
+    """The other models of the first pass joined onto the kept one (``poses.join.Join``)."""
+    join_set_aside: list = ()
+    """Those that could not be joined: ``{"images": n, "reason": ...}``."""
+
+    @property
+    def joined_images(self) -> int:
+        return sum(j.images for j in self.joined)
 
 
 def incremental_map(ws, database, image_dir, frames, options, progress, token, check=None) -> MappingRun:
-    """Incremental mapping, keeping the model with the most registered images; then, when frames are
-    left over and ``options.second_pass``, a second pass that registers them into that model with
-    the weak-view settings (``mapping_options(weak=True)``).
+    """Incremental mapping, keeping the model with the most registered images, with the other models
+    joined onto it where their shared points agree (``options.join_models``, ``poses.join``); then,
+    when frames are left over and ``options.second_pass``, a second pass that registers them into
+    that model with the weak-view settings (``mapping_options(weak=True)``).
 
     ``check(model)``: the strongly matched pairs a model contradicts (``poses.consistency``). The
     weak settings can place a block of frames turned as a whole on a dozen points (a walk through a
@@ -129,8 +140,14 @@ def incremental_map(ws, database, image_dir, frames, options, progress, token, c
             return MappingRun(None, 0, 0, time.perf_counter() - t0)
         best = max(models.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()))
         first = best.num_reg_images()
-        if not options.second_pass or first >= len(frames):
-            return MappingRun(best, first, 0, time.perf_counter() - t0)
+        joins, set_aside = [], []
+        if options.join_models and len(models) > 1 and first < len(frames):
+            best, joins, set_aside = join_models(best, [m for m in models.values() if m is not best], database,
+                                                 image_dir, mapping_options(options), options, out, check)
+        done = dict(joined=joins, join_set_aside=set_aside)
+        placed = best.num_reg_images()
+        if not options.second_pass or placed >= len(frames):
+            return MappingRun(best, first, 0, time.perf_counter() - t0, **done)
         start = os.path.join(out, "second-pass-input")
         os.mkdir(start)
         best.write(start)
@@ -140,12 +157,12 @@ def incremental_map(ws, database, image_dir, frames, options, progress, token, c
         if token.is_cancelled:
             raise Cancelled("cancelled during poses")
         grown = max(again.values(), key=lambda r: (r.num_reg_images(), r.num_points3D()), default=None)
-        if grown is not None and grown.num_reg_images() > first:
+        if grown is not None and grown.num_reg_images() > placed:
             introduced = keep_first_pass(check(best), check(grown)) if check is not None else None
             if introduced:
-                return MappingRun(best, first, 0, time.perf_counter() - t0, introduced)
-            return MappingRun(grown, first, grown.num_reg_images() - first, time.perf_counter() - t0)
-        return MappingRun(best, first, 0, time.perf_counter() - t0)
+                return MappingRun(best, first, 0, time.perf_counter() - t0, introduced, **done)
+            return MappingRun(grown, first, grown.num_reg_images() - placed, time.perf_counter() - t0, **done)
+        return MappingRun(best, first, 0, time.perf_counter() - t0, **done)
 
 
 def keep_first_pass(first: list[dict], grown: list[dict]) -> list[dict] | None:

@@ -1,0 +1,121 @@
+"""Joining the models a mapping leaves apart (``poses.join``).
+
+The small room's model (20 frames) is cut into two, as a walk through a doorway leaves them: frames
+0-11 in one, 9-19 (or 12-19, none in common) in the other, moved by a similarity (turned 40 degrees,
+2.5 times the size, shifted) so that only their shared points can bring them together. Joined, every
+frame is back where the whole model put it.
+"""
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.slow
+
+
+def _centres(rec) -> dict:
+    return {rec.image(i).name: np.asarray(rec.image(i).projection_center()) for i in rec.reg_image_ids()}
+
+
+def _aligned_error(got: dict, truth: dict) -> float:
+    """The largest camera-centre distance after the best similarity, over the truth's camera spread."""
+    from image2bim.orient.geo import similarity_3d
+
+    names = sorted(truth)
+    a, b = np.array([got[n] for n in names]), np.array([truth[n] for n in names])
+    s, R, t = similarity_3d(a, b)
+    spread = np.median(np.linalg.norm(b - b.mean(axis=0), axis=1))
+    return float(np.linalg.norm(s * a @ R.T + t - b, axis=1).max() / spread)
+
+
+def _part(rec, keep: set, moved=False):
+    import pycolmap
+
+    part = pycolmap.Reconstruction(rec)
+    for i in list(part.reg_image_ids()):
+        if part.image(i).name not in keep:
+            part.deregister_frame(part.image(i).frame_id)
+    if moved:
+        turn = pycolmap.Rotation3d(np.array([0.0, np.sin(np.radians(20)), 0.0, np.cos(np.radians(20))]))
+        part.transform(pycolmap.Sim3d(2.5, turn, np.array([3.0, -1.0, 7.0])))
+    return part
+
+
+def _names(rec, frames) -> set:
+    order = sorted(rec.image(i).name for i in rec.reg_image_ids())
+    return {order[k] for k in frames}
+
+
+@pytest.mark.parametrize("second", [range(9, 20), range(12, 20)], ids=["three-in-common", "none-in-common"])
+def test_two_parts_of_a_model_join_back_into_it(small_room_sfm, tmp_path, second):
+    import pycolmap
+
+    from image2bim.poses.join import join_models
+    from image2bim.poses.mapping import mapping_options
+
+    ws, options = small_room_sfm.ws, small_room_sfm.options
+    whole = pycolmap.Reconstruction(str(ws.sfm / "0"))
+    big = _part(whole, _names(whole, range(0, 12)))
+    small = _part(whole, _names(whole, second), moved=True)
+    assert _aligned_error(_centres(big), {n: c for n, c in _centres(whole).items() if n in _centres(big)}) < 1e-6
+    image_dir = small_room_sfm.frames.frames[0].path.parent
+    joined, joins, set_aside = join_models(big, [small], ws.sfm / "database.db", image_dir,
+                                           mapping_options(options), options, str(tmp_path))
+    assert joined.num_reg_images() == 20 and not set_aside
+    assert joins[0].images == 20 - 12 and joins[0].agreeing >= options.join_min_inliers
+    assert _aligned_error(_centres(joined), _centres(whole)) < 0.01
+    assert joined.num_points3D() > 0.8 * whole.num_points3D()
+
+
+@pytest.mark.parametrize("second", [range(9, 20), range(12, 20)], ids=["three-in-common", "none-in-common"])
+def test_the_shared_points_give_the_similarity_that_undoes_the_move(small_room_sfm, second):
+    import pycolmap
+
+    from image2bim.poses.join import shared_points, similarity
+
+    ws, options = small_room_sfm.ws, small_room_sfm.options
+    whole = pycolmap.Reconstruction(str(ws.sfm / "0"))
+    big, small = _part(whole, _names(whole, range(0, 12))), _part(whole, _names(whole, second), True)
+    shared = shared_points(ws.sfm / "database.db", big, small)
+    sim, agreeing = similarity(big, shared, options)
+    assert len(shared.big) > 200 and agreeing >= 0.9 * len(shared.big)
+    assert float(sim.scale) == pytest.approx(1 / 2.5, rel=2e-3)
+    angle = np.degrees(2 * np.arccos(min(1.0, abs(float(np.asarray(sim.rotation.quat)[3])))))
+    assert angle == pytest.approx(40.0, abs=0.2)
+
+
+def test_a_part_that_too_few_shared_points_agree_with_is_set_aside(small_room_sfm, tmp_path):
+    import pycolmap
+    from dataclasses import replace
+
+    from image2bim.poses.join import join_models
+    from image2bim.poses.mapping import mapping_options
+
+    ws = small_room_sfm.ws
+    options = replace(small_room_sfm.options, join_min_inliers=1_000_000)
+    whole = pycolmap.Reconstruction(str(ws.sfm / "0"))
+    big, small = _part(whole, _names(whole, range(0, 12))), _part(whole, _names(whole, range(12, 20)), True)
+    joined, joins, set_aside = join_models(big, [small], ws.sfm / "database.db",
+                                           small_room_sfm.frames.frames[0].path.parent, mapping_options(options),
+                                           options, str(tmp_path))
+    assert joined is big and joins == []
+    assert set_aside[0]["images"] == 8 and "need 1000000" in set_aside[0]["reason"]
+
+
+def test_a_join_that_contradicts_strongly_matched_pairs_is_set_aside(small_room_sfm, tmp_path):
+    import pycolmap
+
+    from image2bim.poses.join import join_models
+    from image2bim.poses.mapping import mapping_options
+
+    ws, options = small_room_sfm.ws, small_room_sfm.options
+    whole = pycolmap.Reconstruction(str(ws.sfm / "0"))
+    big, small = _part(whole, _names(whole, range(0, 12))), _part(whole, _names(whole, range(9, 20)), True)
+
+    def check(model):  # the joined model (20 frames) contradicts a pair; the part alone does not
+        return [{"frames": ["a", "b"]}] if model.num_reg_images() == 20 else []
+
+    joined, joins, set_aside = join_models(big, [small], ws.sfm / "database.db",
+                                           small_room_sfm.frames.frames[0].path.parent, mapping_options(options),
+                                           options, str(tmp_path), check)
+    assert joined is big and joins == []
+    assert "contradicts 1 strongly matched pair" in set_aside[0]["reason"]
