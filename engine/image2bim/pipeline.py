@@ -162,8 +162,9 @@ def run_pipeline(images, out, masks=None, options: RunOptions | None = None,
 
 def pose_warnings(ws) -> str:
     """Lines naming the strongly matched photo pairs the model contradicts (``poses.consistency``),
-    and the frames left out because placing them did (``poses.mapping``), each ending in a newline;
-    empty when there are none."""
+    the frames left out because placing them did (``poses.mapping``), and the models of frames that
+    could not be joined to the rest (``poses.join``), each ending in a newline; empty when there are
+    none."""
     from .stages import read_record
 
     counts = (read_record(ws, "poses") or {}).get("counts", {})
@@ -184,6 +185,9 @@ def pose_warnings(ws) -> str:
         out += (f"WARNING: {len(left)} frame(s) were left out ({', '.join(left[:3])}{' ...' if len(left) > 3 else ''}): "
                 f"placing them contradicted {len(rejected)} strongly matched photo pair(s): {named(rejected)} "
                 "(take more photos where the walk passes between them)\n")
+    for aside in counts.get("join_set_aside") or []:
+        out += (f"WARNING: {aside['images']} frame(s) mapped as a model of their own could not be joined to the "
+                f"rest: {aside['reason']} (take more photos where the walk passes between them)\n")
     return out
 
 

@@ -9,8 +9,6 @@ frame is back where the whole model put it.
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.slow
-
 
 def _centres(rec) -> dict:
     return {rec.image(i).name: np.asarray(rec.image(i).projection_center()) for i in rec.reg_image_ids()}
@@ -45,6 +43,7 @@ def _names(rec, frames) -> set:
     return {order[k] for k in frames}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("second", [range(9, 20), range(12, 20)], ids=["three-in-common", "none-in-common"])
 def test_two_parts_of_a_model_join_back_into_it(small_room_sfm, tmp_path, second):
     import pycolmap
@@ -66,6 +65,7 @@ def test_two_parts_of_a_model_join_back_into_it(small_room_sfm, tmp_path, second
     assert joined.num_points3D() > 0.8 * whole.num_points3D()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("second", [range(9, 20), range(12, 20)], ids=["three-in-common", "none-in-common"])
 def test_the_shared_points_give_the_similarity_that_undoes_the_move(small_room_sfm, second):
     import pycolmap
@@ -83,6 +83,7 @@ def test_the_shared_points_give_the_similarity_that_undoes_the_move(small_room_s
     assert angle == pytest.approx(40.0, abs=0.2)
 
 
+@pytest.mark.slow
 def test_a_part_that_too_few_shared_points_agree_with_is_set_aside(small_room_sfm, tmp_path):
     import pycolmap
     from dataclasses import replace
@@ -101,6 +102,7 @@ def test_a_part_that_too_few_shared_points_agree_with_is_set_aside(small_room_sf
     assert set_aside[0]["images"] == 8 and "need 1000000" in set_aside[0]["reason"]
 
 
+@pytest.mark.slow
 def test_a_join_that_contradicts_strongly_matched_pairs_is_set_aside(small_room_sfm, tmp_path):
     import pycolmap
 
@@ -119,3 +121,16 @@ def test_a_join_that_contradicts_strongly_matched_pairs_is_set_aside(small_room_
                                            options, str(tmp_path), check)
     assert joined is big and joins == []
     assert "contradicts 1 strongly matched pair" in set_aside[0]["reason"]
+
+
+def test_the_run_names_a_model_it_could_not_join(tmp_path):
+    from image2bim.pipeline import pose_warnings
+    from image2bim.stages import record_stage
+    from image2bim.workspace import Workspace
+
+    ws = Workspace(tmp_path / "ws").create()
+    record_stage(ws, "poses", {}, [], 1.0, {"join_set_aside": [
+        {"images": 27, "reason": "9 of 34 shared points agree (need 17)"}]})
+    assert pose_warnings(ws) == ("WARNING: 27 frame(s) mapped as a model of their own could not be joined to "
+                                 "the rest: 9 of 34 shared points agree (need 17) (take more photos where the "
+                                 "walk passes between them)\n")

@@ -11,7 +11,10 @@
    bags of SIFT words, vocabulary clustered from the frames themselves): on the synthetic facade's
    150 drone frames, sequential pairs alone registered 67 (14 partial models split at the
    building's corners); with retrieval all 150 register in one model;
-3. incremental mapping; the model with the most registered images is kept as ``ws.sfm/0``.
+3. incremental mapping; the model with the most registered images is kept as ``ws.sfm/0``, with
+   the other models joined onto it where the points they share agree (``join.py``: a walk through
+   a doorway can leave each room a model of its own), and the frames still left over registered in
+   a second pass with settings for weak views.
 
 Cameras: with known intrinsics (``PosesOptions.camera`` = fx, fy, cx, cy, from ``--camera``) every
 frame shares one PINHOLE camera whose parameters stay fixed. Without them, frames of one size share a
@@ -24,8 +27,9 @@ small and for the synthetic scenes 0; ``artifacts.sfm.load_reconstruction`` for 
 
 The package: ``database.py`` (cameras, images, features and matches into the COLMAP database),
 ``pairs.py`` (which pairs to match), ``mapping.py`` (incremental mapping and the model's views),
-``consistency.py`` (strongly matched pairs the model contradicts: ``contradicted_pairs`` in the
-record, where a block of frames may be placed wrongly).
+``join.py`` (models joined through their shared points), ``consistency.py`` (strongly matched pairs
+the model contradicts: ``contradicted_pairs`` in the record, where a block of frames may be placed
+wrongly).
 
 Runs repeat bit for bit (same input, same machine, any ``feature_threads``): the cameras, rigs,
 frames and images are written into the database in frame order before pycolmap extracts, so image

@@ -216,7 +216,7 @@ def merged(big, small, workdir: str):
     return pycolmap.Reconstruction(out)
 
 
-def refine(rec, database, image_dir, pipeline, options, workdir: str):
+def refine(rec, database, image_dir, pipeline, options, workdir: str, token=None):
     """``join_rounds`` of triangulating every point again with the poses fixed, then a robust bundle
     adjustment of poses and points (intrinsics refined as the mapper's ``pipeline`` options say)."""
     import pycolmap
@@ -232,17 +232,18 @@ def refine(rec, database, image_dir, pipeline, options, workdir: str):
         out = os.path.join(workdir, f"round-{r}")
         os.makedirs(out, exist_ok=True)
         rec = pycolmap.triangulate_points(rec, str(database), str(image_dir), out, clear_points=True,
-                                          options=pipeline)
+                                          options=pipeline, cancellation_token=token)
         pycolmap.bundle_adjustment(rec, adjust)
     return rec
 
 
-def join_models(best, others, database, image_dir, pipeline, options, workdir: str, check=None):
+def join_models(best, others, database, image_dir, pipeline, options, workdir: str, check=None, token=None):
     """``best`` with each of ``others`` that can be joined onto it (largest first): the joined model,
     the ``Join`` of each, and what was set aside (``{"images": n, "reason": ...}``).
 
     ``check(model)``: the strongly matched pairs a model contradicts (``poses.consistency``); a join
-    that makes the model contradict pairs the model before it did not is set aside."""
+    that makes the model contradict pairs the model before it did not is set aside. ``token``: a
+    pycolmap CancellationToken the triangulation watches."""
     from .mapping import keep_first_pass
 
     joins, set_aside = [], []
@@ -260,7 +261,7 @@ def join_models(best, others, database, image_dir, pipeline, options, workdir: s
         moved = type(other)(other)
         moved.transform(sim)
         here = os.path.join(workdir, f"join-{k}")
-        joined = refine(merged(best, moved, here), database, image_dir, pipeline, options, here)
+        joined = refine(merged(best, moved, here), database, image_dir, pipeline, options, here, token)
         introduced = keep_first_pass(check(best), check(joined)) if check is not None else None
         if introduced:
             set_aside.append({"images": extra, "reason": f"joined, it contradicts {len(introduced)} strongly "

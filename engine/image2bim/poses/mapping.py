@@ -143,7 +143,9 @@ def incremental_map(ws, database, image_dir, frames, options, progress, token, c
         joins, set_aside = [], []
         if options.join_models and len(models) > 1 and first < len(frames):
             best, joins, set_aside = join_models(best, [m for m in models.values() if m is not best], database,
-                                                 image_dir, mapping_options(options), options, out, check)
+                                                 image_dir, mapping_options(options), options, out, check, token)
+            if token.is_cancelled:
+                raise Cancelled("cancelled during poses")
         done = dict(joined=joins, join_set_aside=set_aside)
         placed = best.num_reg_images()
         if not options.second_pass or placed >= len(frames):
