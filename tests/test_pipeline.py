@@ -36,7 +36,13 @@ def room_run(small_room_sfm, tmp_path_factory):
 @pytest.mark.slow
 def test_every_stage_runs_in_order_and_writes_a_valid_bim_json(room_run):
     scene, first, _, _ = room_run
-    assert [s.name for s in first.stages] == STAGES
+    # With a door height, orient, walls and openings run again once the doors are measured on the walls.
+    assert [s.name for s in first.stages] == STAGES[:6] + ["door-height"] + STAGES[6:]
+    # Here the one door lifted (320 x 240 px: a pixel is 2 cm on it) moves the scale by less than its
+    # own error, so nothing ran again and the orient stage's door cue stands.
+    lifted = json.loads((first.workspace.root / "stages" / "doors_lifted.json").read_text())["counts"]
+    assert lifted["cue"]["detail"]["from"] == "openings" and len(lifted["cue"]["detail"]["doors"]) == 1
+    assert not lifted["applied"] and abs(lifted["change_pct"]) <= 100 * lifted["cue"]["relative_uncertainty"]
     doc = json.loads(first.bim_json.read_text())
     assert validate_document(doc) == []
     assert doc["source"]["scale"]["method"] == "door_height"
@@ -58,6 +64,7 @@ def test_the_small_room_is_recovered(room_run):
 @pytest.mark.slow
 def test_a_second_run_skips_every_stage(room_run):
     _, first, second, _ = room_run
+    assert [s.name for s in second.stages] == STAGES  # the doors measured on the walls are recorded
     assert [s.skipped for s in second.stages] == [True] * len(STAGES)
     assert second.bim_json.read_bytes() == first.bim_json.read_bytes()
 

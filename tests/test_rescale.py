@@ -59,3 +59,28 @@ def test_rescale_needs_a_finished_run_and_a_cue(tmp_path, capsys):
     assert "give a scale cue" in capsys.readouterr().err
     assert main(["rescale", str(tmp_path), "--known-length", "w3"]) == 2
     assert "--known-length: expected WALL=METRES" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_doors_measured_on_the_walls_scale_an_unscaled_run_and_are_remembered(unscaled_run):
+    from image2bim.artifacts.alignment import load_alignment
+    from image2bim.options import OpeningOptions, OrientOptions, WallOptions
+    from image2bim.rescale import lifted_doors, lifted_memo
+
+    ws, scene = unscaled_run
+    door_h = json.loads((scene.out_dir / "scene.json").read_text())["door_height_m"]
+    heights = [d["height"] for d in json.loads(ws.openings_json.read_text())["doors"]]  # sfm units: unscaled
+    orient_opts, walls_opts, openings_opts = OrientOptions(door_height_m=door_h), WallOptions(), OpeningOptions()
+    assert lifted_memo(ws, orient_opts, walls_opts, openings_opts) == ((), False)
+    cue = lifted_doors(ws, orient_opts, walls_opts, openings_opts)
+    assert cue.factor == pytest.approx(door_h / sorted(heights)[len(heights) // 2], rel=1e-3)
+    alignment = load_alignment(ws)
+    assert alignment.scale_method == "door_height" and alignment.scale_factor == pytest.approx(cue.factor)
+    assert alignment.cues[0]["detail"]["from"] == "openings"
+    export_bim(ws)
+    metrics = evaluate(load_bim(ws.bim_json), load_bim(scene.out_dir / "gt_bim.json"))
+    assert metrics.area.iou > 0.97 and abs(100.0 - metrics.perimeter.accuracy_pct) < 1.5
+    # A resumed run hands the same cue to the orient stage, which is then up to date.
+    memo, measured = lifted_memo(ws, orient_opts, walls_opts, openings_opts)
+    assert measured and memo[0].factor == cue.factor
+    assert orient_and_scale(ws, orient_opts, extra_cues=memo).skipped

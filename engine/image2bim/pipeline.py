@@ -80,14 +80,20 @@ def _stage_runner(result: RunResult, progress: Progress):
 
 def _from_cloud_on(stage, ws: Workspace, options: RunOptions, result: RunResult, run_info: dict,
                    progress: Progress) -> RunResult:
-    """The stages after the cloud, whichever way it came: orient to export, then the rescale by known
-    lengths (they are measured on the walls, so they rescale a finished run: orient, walls, openings
-    and export once more; seconds)."""
+    """The stages after the cloud, whichever way it came: orient to openings; with a door height,
+    orient, walls and openings once more with the doors' heights measured on the walls (``door-height``);
+    layout and export; then the rescale by known lengths (they are measured on the walls, so they
+    rescale a finished run: orient, walls, openings and export once more; seconds)."""
     from . import export, layout, openings, orient, walls
+    from .rescale import lifted_doors, lifted_memo, measures_lifted
 
-    stage("orient", orient.orient_and_scale, ws, options.orient, progress)
+    # A door cue measured on the walls by an earlier run of these stages (``rescale.lifted_doors``).
+    lifted, measured = lifted_memo(ws, options.orient, options.walls, options.openings)
+    stage("orient", orient.orient_and_scale, ws, options.orient, progress, lifted)
     stage("walls", walls.extract_walls, ws, options.walls, progress)
     stage("openings", openings.extract_openings, ws, options.openings, progress)
+    if measures_lifted(options.orient, options.openings) and not measured:
+        stage("door-height", lifted_doors, ws, options.orient, options.walls, options.openings, progress)
     stage("layout", layout.arrange_layout, ws, options.layout, progress)
     run_info = dict(run_info, stage_seconds={s.name: round(s.seconds, 3) for s in result.stages})
     stage("export", export.export_bim, ws, run_info, progress)

@@ -11,11 +11,18 @@ measured on walls). It
    cues the run had), then walls, openings, layout and export, whose fingerprints see the new alignment.
 
 The cloud, the poses and the masks are not touched, so it costs what those four stages cost.
+
+``lifted_doors`` is the same idea for the door height, and ``image2bim run`` runs it after the
+openings stage whenever a door height is given: the doors lifted onto the walls are measured
+(``orient.lifted``) and orient, walls and openings run again with that cue in place of the orient
+stage's own door cue. Its record (stage ``doors_lifted``) keeps the cue with what it was measured
+from, so that a resumed run hands it to the orient stage (``lifted_memo``) and every stage skips.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from dataclasses import dataclass, replace
 
@@ -94,17 +101,106 @@ def rescale(ws: Workspace, changes: dict, progress: Progress | None = None,
     extra, messages = known_cues(ws, opts)
     wall_opts = walls_options or recorded_options(ws, "walls", WallOptions)
     opening_opts = openings_options or recorded_options(ws, "openings", OpeningOptions)
+    memo, measured = lifted_memo(ws, opts, wall_opts, opening_opts)
     progress.start_stage("orient")
-    result = orient.orient_and_scale(ws, opts, progress, tuple(extra))
+    orient.orient_and_scale(ws, opts, progress, tuple(extra) + memo)
     progress.end_stage()
-    for name, fn, o in (("walls", walls.extract_walls, wall_opts), ("openings", openings.extract_openings, opening_opts),
-                        ("layout", layout.arrange_layout, recorded_options(ws, "layout", LayoutOptions))):
+    for name, fn, o in (("walls", walls.extract_walls, wall_opts), ("openings", openings.extract_openings, opening_opts)):
+        progress.start_stage(name)
+        fn(ws, o, progress)
+        progress.end_stage()
+    if not measured:  # a new door height (or none measured on the walls yet): measure the doors there
+        progress.start_stage("door-height")
+        lifted_doors(ws, opts, wall_opts, opening_opts, progress, tuple(extra))
+        progress.end_stage()
+    for name, fn, o in (("layout", layout.arrange_layout, recorded_options(ws, "layout", LayoutOptions)),):
         progress.start_stage(name)
         fn(ws, o, progress)
         progress.end_stage()
     progress.start_stage("export")
     export.export_bim(ws, {"rescaled": True}, progress)
     progress.end_stage()
-    a = result.alignment
+    a = load_alignment(ws)
     return RescaleResult(before.scale_factor if before.scaled else 1.0, a.scale_factor, a.scale_method,
                          a.relative_uncertainty, messages + list(a.messages), time.perf_counter() - t0)
+
+
+LIFTED = "doors_lifted"
+"""The stage record holding the door cue measured on the walls, and what it was measured from."""
+
+
+def _lifted_stamp(ws: Workspace, orient_options: OrientOptions, walls_options: WallOptions,
+                  openings_options: OpeningOptions) -> dict:
+    """What the lifted doors depend on: the options of the stages that made them and their inputs
+    (the cloud, the poses, and the frames, which name the masks)."""
+    from .stages import file_signature, options_dict
+
+    inputs = [p for p in (ws.cloud, ws.poses_json, ws.frames_json) if p.exists()]
+    return {"orient": options_dict(orient_options), "walls": options_dict(walls_options),
+            "openings": options_dict(openings_options), "inputs": [file_signature(p) for p in inputs]}
+
+
+def measures_lifted(orient_options: OrientOptions, openings_options: OpeningOptions) -> bool:
+    """A door height is given and the openings stage lifts the masks' doors onto the walls (its
+    ``dbscan`` and ``holes`` methods read them off the points, as the orient stage did)."""
+    return (orient_options.door_height_m is not None and orient_options.door_from_openings
+            and openings_options.method == "lift")
+
+
+def lifted_memo(ws: Workspace, orient_options: OrientOptions, walls_options: WallOptions,
+                openings_options: OpeningOptions) -> tuple[tuple[ScaleCue, ...], bool]:
+    """What an earlier run's ``lifted_doors`` did, when nothing it came from has changed: the cue
+    to hand the orient stage (none when it was not applied), and whether it ran at all. Given that
+    cue, the stages it reran are up to date and skip."""
+    if not measures_lifted(orient_options, openings_options):
+        return (), False
+    rec = read_record(ws, LIFTED)
+    if not rec or rec.get("fingerprint") != _lifted_stamp(ws, orient_options, walls_options, openings_options):
+        return (), False
+    counts = rec.get("counts") or {}
+    cue = counts.get("cue")
+    return ((ScaleCue.from_dict(cue),) if cue and counts.get("applied") else ()), True
+
+
+def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: WallOptions,
+                 openings_options: OpeningOptions, progress: Progress | None = None,
+                 also: tuple[ScaleCue, ...] = ()) -> ScaleCue | None:
+    """After a run's openings stage: the door-height cue measured on its lifted doors
+    (``orient.lifted``); when it moves the fused scale by more than the new scale's standard error,
+    orient (with it in place of the orient stage's own door cue, and the cues ``also``), walls and
+    openings run again. Returns the cue, or None (no door lifted, or ``door_from_openings`` off).
+    Recorded as stage ``doors_lifted`` (the cue, whether it was applied, the change) so that a
+    resumed run skips all of it."""
+    from .artifacts.openings import load_openings
+    from .orient.lifted import lifted_door_cue
+    from .stages import record_stage
+
+    if not measures_lifted(orient_options, openings_options):
+        return None
+    progress = progress or Progress()
+    t0 = time.perf_counter()
+    stamp = _lifted_stamp(ws, orient_options, walls_options, openings_options)
+    cue = lifted_door_cue(load_openings(ws).doors, load_alignment(ws).scale_factor, orient_options.door_height_m,
+                          orient_options)
+    if cue is None:
+        record_stage(ws, LIFTED, stamp, [ws.alignment_json], time.perf_counter() - t0,
+                     {"cue": None, "applied": False, "change_pct": None})
+        return None
+    from .orient.cues import fuse
+
+    before = load_alignment(ws)
+    others = [ScaleCue.from_dict(c) for c in before.cues if c.get("name") != "door_height"]
+    others = [c for c in others if c.name not in {a.name for a in also}] + list(also)
+    # The orient stage's own fusion, with this cue in place of its door cue: rerun only if it moves.
+    after = fuse([replace(c, used=True, note="") for c in others] + [cue], orient_options.scale_outlier_alpha,
+                 orient_options.min_scale_uncertainty)
+    change = after.factor / before.scale_factor - 1.0 if before.scaled else float("inf")
+    applied = not abs(change) <= after.relative_uncertainty
+    if applied:
+        orient.orient_and_scale(ws, orient_options, progress, tuple(also) + (cue,))
+        walls.extract_walls(ws, walls_options, progress)
+        openings.extract_openings(ws, openings_options, progress)
+    record_stage(ws, LIFTED, stamp, [ws.alignment_json], time.perf_counter() - t0,
+                 {"cue": cue.to_dict(), "applied": applied,
+                  "change_pct": round(100 * change, 4) if math.isfinite(change) else None})
+    return cue

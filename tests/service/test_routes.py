@@ -64,7 +64,8 @@ def test_the_finished_job_has_its_result_files_and_summary(service, client, done
     assert set(job["files"]) == {"report.json", "plan.png", "cloud.ply"}
     assert job["summary"]["walls"] >= 4 and job["summary"]["scale"]["method"] == "door_height"
     stages = [m.split(":")[0] for m in job["messages"] if m.endswith("started")]
-    assert stages == ["frames", "poses", "cloud", "orient", "walls", "openings", "layout", "export"]
+    # With a door height, the doors are measured on the walls after the openings stage.
+    assert stages == ["frames", "poses", "cloud", "orient", "walls", "openings", "door-height", "layout", "export"]
     png = requests.get(client.file_url(done_job, "plan.png"), headers=HEADERS)
     assert png.status_code == 200 and png.content[:8] == b"\x89PNG\r\n\x1a\n"
     # Only the whitelist is served: not bim.json through /files, not the job's state or inputs.

@@ -187,8 +187,12 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
                   & (uzn[:, 2] <= options.max_host_distance_m))
         if inside.sum() >= options.min_depth_points:
             depth = recess_depth(uzn[inside, 2], options)
+    fz = np.array([float(r.footprint[1]) for r in group])
+    fz = fz[np.isfinite(fz) & (fz > 0)]
+    pixel = round(float(np.median(fz)), 6) if len(fz) else None  # a pixel's height on the wall, metres
     return box_entry(kind, wall, *box, depth, confidence, views=len(support),
-                     full_views=len({r.view for r in group if r.valid.all()}), edges_measured=edges), None
+                     full_views=len({r.view for r in group if r.valid.all()}), edges_measured=edges,
+                     pixel_m=pixel), None
 
 
 def _precision(rects: list[Rect], axis: int) -> np.ndarray:

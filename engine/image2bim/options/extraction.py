@@ -155,6 +155,12 @@ class OrientOptions:
     door_min_neighbours: int = 3
     """Fewer wall points over a door (floor points before it) than this: the door's own points
     give its top (bottom)."""
+    door_from_openings: bool = True
+    """With ``door_height_m``: once the openings stage has lifted the doors onto the walls, measure
+    their heights there (``orient.lifted``) and run orient, walls and openings again with that cue in
+    place of the door cue measured here (``rescale.lifted_doors``). Through open doorways the masks
+    call the next room "door", which spreads this stage's door points metres wide: on unseen
+    apartments its cue was 1.3-25.7 % off, the lifted doors' within 0.5 %."""
     door_from_masks: bool = True
     """Read each door's top edge off the label masks (lines on its wall face projected into every
     view) where they show it; the bottom is the floor in front (the masks' lower edge only without

@@ -33,11 +33,15 @@ How the frame is found:
   (on the wall face the floor seen in the recess before a set-back leaf would lift it); the
   factor is the known height over the median door height; the uncertainty comes from the
   spread between doors, between views and the number of points); else "unscaled" (factor 1, uncertainty 1.0, and
-  every metre threshold of later stages is applied to reconstruction units).
+  every metre threshold of later stages is applied to reconstruction units). This door cue is
+  provisional in a run: once the openings stage has lifted the doors onto the walls, their heights
+  there (``lifted.py``) replace it when they move the scale (``rescale.lifted_doors``), since an
+  open doorway's see-through "door" points can spread a door group metres wide.
 
 The later stages read the result through ``artifacts.alignment`` (``load_alignment``,
 ``load_world_cloud``, ``load_world_views``). The package: ``axes.py`` (up, plan axes, origin),
-``doors.py`` (the door-height scale from the points), ``door_masks.py`` (door edges read off the
+``doors.py`` (the door-height scale from the points), ``lifted.py`` (from the doors lifted onto the
+walls), ``door_masks.py`` (door edges read off the
 label masks), ``ground.py`` (the walls' foot read off the masks).
 """
 
@@ -85,8 +89,9 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
                      progress: Progress | None = None, extra_cues: tuple[ScaleCue, ...] = ()) -> OrientResult:
     """Find z up, the plan axes, the origin and the metric scale; write ``ws.alignment_json``.
 
-    ``extra_cues``: cues measured elsewhere (known lengths on a finished run's walls, ``rescale``),
-    fused with the ones measured here.
+    ``extra_cues``: cues measured elsewhere (known lengths on a finished run's walls, ``rescale``;
+    the doors' heights on them, ``lifted``), fused with the ones measured here; a door-height cue
+    among them takes the place of this stage's own.
     """
     progress = progress or Progress()
     if options.scale is not None and options.door_height_m is not None:
@@ -155,7 +160,9 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
         origin[2] = ground.z
 
     progress.update(0.7, message="scale")
-    cues, messages, georef = _cues(ws, pts_r, cloud.labels, origin, views, rot, options, len(floor_pts), masks)
+    # A door cue measured on the walls (``lifted``) replaces this stage's own: the same doors.
+    own = replace(options, door_height_m=None) if any(c.name == "door_height" for c in extra_cues) else options
+    cues, messages, georef = _cues(ws, pts_r, cloud.labels, origin, views, rot, own, len(floor_pts), masks)
     cues += list(extra_cues)
     door_heights = next((tuple(d["height_sfm"] for d in c.detail.get("doors", []) if d["used"])
                          for c in cues if c.name == "door_height"), ())

@@ -1,0 +1,51 @@
+"""The door-height cue measured on the walls: the doors the openings stage lifted onto their faces.
+
+The orient stage's own door cue (``doors.py``) groups door-labelled points before any wall is
+fitted. Through an open doorway a view sees the next room, and its mask calls all of that "door":
+on unseen apartments (seeds 41-47) such groups spread metres along and across the walls, and the
+cue was off by 1.3 to 25.7 % while it said 3-19 %. The openings stage lifts each view's door
+outline onto its wall's face (``openings.lift``), where a doorway is an outline on a plane, not a
+cloud: the same doors' heights came within 0.5 % there.
+
+``lifted_door_cue`` takes the doors of ``openings.json`` (metres at the run's scale), turns their
+heights back into sfm units, and is ``door_height_m`` over their median, a door more than
+``door_outlier_ratio`` off it set aside (a door seen in part). Its error adds the doors' spread (a
+median's standard error, ``doors.MEDIAN_SE_FACTOR``) and, since it does not average over doors, a
+mask edge's bias: ``door_mask_bias_px`` of a pixel's height on the wall at the top and at the foot
+(``pixel_m``, the median over the views that saw the door).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..options import OrientOptions
+from .cues import ScaleCue
+from .doors import MEDIAN_SE_FACTOR
+
+
+def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: float,
+                    options: OrientOptions) -> ScaleCue | None:
+    """``door_height_m`` over the median height of ``doors`` (``openings.json`` entries, metres at
+    ``metres_per_unit``), or None when no door has a height. The detail lists every door as the
+    orient stage's door cue does (``height_sfm``, ``height_m`` at this cue's scale, ``used``)."""
+    usable = [d for d in doors if d.get("height", 0) > 0]
+    if not usable or not metres_per_unit > 0:
+        return None
+    h = np.array([d["height"] / metres_per_unit for d in usable])  # sfm units
+    pixel = np.array([(d.get("pixel_m") or 0.0) / metres_per_unit for d in usable])
+    med = float(np.median(h))
+    keep = np.abs(h - med) <= options.door_outlier_ratio * med
+    med = float(np.median(h[keep]))
+    n = int(keep.sum())
+    rel2 = 0.0
+    if n >= 2:
+        rel2 += (MEDIAN_SE_FACTOR * float(np.std(h[keep], ddof=1)) / med) ** 2 / n
+    rel2 += (math.sqrt(2.0) * options.door_mask_bias_px * float(np.median(pixel[keep])) / med) ** 2
+    factor = door_height_m / med
+    detail = {"from": "openings", "doors": [
+        {"id": d.get("id"), "height_sfm": round(float(hi), 9), "height_m": round(float(hi) * factor, 4),
+         "pixel_sfm": round(float(p), 9), "used": bool(k)} for d, hi, p, k in zip(usable, h, pixel, keep)]}
+    return ScaleCue("door_height", factor, math.sqrt(rel2), detail)

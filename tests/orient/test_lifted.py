@@ -1,0 +1,42 @@
+"""The door-height cue measured on the walls' lifted doors (``orient.lifted``).
+
+A run at 0.5 metres per sfm unit lifted doors 2.05 m tall (so 4.1 sfm units) onto its walls; the
+true height is 2.10 m, so the right scale is 2.10 / 4.1 = 0.5122 metres per unit.
+"""
+
+import math
+
+import pytest
+
+from image2bim.options import OrientOptions
+from image2bim.orient.doors import MEDIAN_SE_FACTOR
+from image2bim.orient.lifted import lifted_door_cue
+
+
+def _door(i, height, pixel=0.004):
+    return {"id": f"door{i}", "height": height, "pixel_m": pixel}
+
+
+def test_the_scale_is_the_known_height_over_the_lifted_doors_median_in_sfm_units():
+    cue = lifted_door_cue([_door(0, 2.05), _door(1, 2.06), _door(2, 2.04)], 0.5, 2.10, OrientOptions())
+    assert cue.name == "door_height"
+    assert cue.factor == pytest.approx(2.10 / 4.1)
+    assert [d["height_sfm"] for d in cue.detail["doors"]] == pytest.approx([4.10, 4.12, 4.08])
+    assert cue.detail["doors"][1]["height_m"] == pytest.approx(4.12 * 2.10 / 4.1, abs=1e-4)
+    # The doors' spread (a median's standard error) and half a pixel at each of the two edges.
+    spread = MEDIAN_SE_FACTOR * 0.01 / 2.05 / math.sqrt(3)
+    bias = math.sqrt(2) * 0.5 * 0.004 / 2.05
+    assert cue.relative_uncertainty == pytest.approx(math.hypot(spread, bias), rel=1e-6)
+
+
+def test_a_door_seen_in_part_is_listed_but_not_used():
+    cue = lifted_door_cue([_door(0, 2.05), _door(1, 0.17), _door(2, 2.05)], 0.5, 2.10, OrientOptions())
+    assert [d["used"] for d in cue.detail["doors"]] == [True, False, True]
+    assert cue.factor == pytest.approx(2.10 / 4.1)
+
+
+def test_one_door_keeps_the_error_of_its_edges_and_no_door_is_no_cue():
+    one = lifted_door_cue([_door(0, 2.05, pixel=0.02)], 0.5, 2.10, OrientOptions())
+    assert one.relative_uncertainty == pytest.approx(math.sqrt(2) * 0.5 * 0.02 / 2.05)
+    assert lifted_door_cue([], 0.5, 2.10, OrientOptions()) is None
+    assert lifted_door_cue([{"id": "door0", "height": 0.0}], 0.5, 2.10, OrientOptions()) is None
