@@ -47,7 +47,7 @@ from .workspace import Workspace
 
 STAGE = "export"
 #: Pipeline order of the stages the report lists first; any other recorded stage follows by name.
-STAGE_ORDER = ["frames", "segment", "poses", "cloud", "nerf", "orient", "walls", "openings", "layout"]
+STAGE_ORDER = ["frames", "segment", "poses", "cloud", "nerf", "orient", "walls", "openings", "doors_lifted", "layout"]
 
 PLAN_WIDTH_PX = 1200
 _PAD_PX = 30

@@ -60,7 +60,8 @@ def run_args(scene: dict, scene_dir: Path, run_dir: Path, extra=(), masks=None) 
             "--camera", scene["camera_arg"], "--door-height", str(scene["door_height_m"]), *extra]
 
 
-STAGE_ORDER = ["frames", "segment", "poses", "cloud", "nerf", "orient", "walls", "openings", "layout", "export"]
+STAGE_ORDER = ["frames", "segment", "poses", "cloud", "nerf", "orient", "walls", "openings", "doors_lifted", "layout",
+               "export"]
 
 
 def stage_records(run_dir: Path) -> tuple[dict, float, dict]:
@@ -354,7 +355,8 @@ def format_bench(report: dict) -> str:
         for s in e["stage_seconds"]:
             if s not in stages:
                 stages.append(s)
-    head = (f"{'scene':<19}" + "".join(f"{s[:8]:>9}" for s in stages)
+    label = {"doors_lifted": "door h"}  # the door heights measured on the walls (rescale.lifted_doors)
+    head = (f"{'scene':<19}" + "".join(f"{label.get(s, s)[:8]:>9}" for s in stages)
             + f"{'total':>8}{'colmap':>8}{'sift':>6}{'own/col':>8}{'peak MB':>9}")
     lines += ["wall time per stage, seconds (child process per scene)", head, "-" * len(head)]
     for e in report["scenes"]:
