@@ -169,8 +169,9 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     (``orient.lifted``); when it moves the fused scale by more than the new scale's standard error,
     orient (with it in place of the orient stage's own door cue, and the cues ``also``), walls and
     openings run again. Returns the cue, or None (no door lifted, or ``door_from_openings`` off).
-    Recorded as stage ``doors_lifted`` (the cue, whether it was applied, the change) so that a
-    resumed run skips all of it."""
+    Only doors on walls fitted to points count (a wall drawn from the masks' floor line alone
+    carries its depth error into the door). Recorded as stage ``doors_lifted`` (the cue, whether it
+    was applied, the change) so that a resumed run skips all of it."""
     from .artifacts.openings import load_openings
     from .orient.lifted import lifted_door_cue
     from .stages import record_stage
@@ -180,8 +181,12 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     progress = progress or Progress()
     t0 = time.perf_counter()
     stamp = _lifted_stamp(ws, orient_options, walls_options, openings_options)
-    cue = lifted_door_cue(load_openings(ws).doors, load_alignment(ws).scale_factor, orient_options.door_height_m,
-                          orient_options)
+    # A door lifted onto a wall is as far off as that wall's face: one fitted to points has its depth
+    # from them; one drawn from the masks' floor line alone rests on the floor plane and the camera
+    # heights (a plain room's door came out 0.57 % tall, 2.2 of its errors, and the room's IoU fell).
+    on_points = {w.id for w in load_walls(ws) if "points" in w.sources}
+    doors = [d for d in load_openings(ws).doors if d.get("host_wall_id") in on_points]
+    cue = lifted_door_cue(doors, load_alignment(ws).scale_factor, orient_options.door_height_m, orient_options)
     if cue is None:
         record_stage(ws, LIFTED, stamp, [ws.alignment_json], time.perf_counter() - t0,
                      {"cue": None, "applied": False, "change_pct": None})
