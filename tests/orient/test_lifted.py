@@ -40,3 +40,19 @@ def test_one_door_keeps_the_error_of_its_edges_and_no_door_is_no_cue():
     assert one.relative_uncertainty == pytest.approx(math.sqrt(2) * 0.5 * 0.02 / 2.05)
     assert lifted_door_cue([], 0.5, 2.10, OrientOptions()) is None
     assert lifted_door_cue([{"id": "door0", "height": 0.0}], 0.5, 2.10, OrientOptions()) is None
+
+
+def test_two_doors_that_disagree_both_count_and_their_spread_is_the_error():
+    # 2.05 and 1.20 are both more than door_outlier_ratio off their median (1.625).
+    cue = lifted_door_cue([_door(0, 2.05), _door(1, 1.20)], 0.5, 2.10, OrientOptions())
+    assert [d["used"] for d in cue.detail["doors"]] == [True, True]
+    assert cue.factor == pytest.approx(2.10 / 3.25)
+    assert cue.relative_uncertainty > 0.3
+
+
+def test_a_door_without_its_pixel_size_is_left_out_rather_than_given_no_edge_error():
+    old = {"id": "door9", "height": 2.05}  # openings.json from before the lift wrote pixel_m
+    cue = lifted_door_cue([old, _door(1, 2.07)], 0.5, 2.10, OrientOptions())
+    assert [d["id"] for d in cue.detail["doors"]] == ["door1"]
+    assert cue.relative_uncertainty > 0
+    assert lifted_door_cue([old], 0.5, 2.10, OrientOptions()) is None

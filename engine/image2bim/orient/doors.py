@@ -118,8 +118,7 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
     if not doors:
         return None
     h = np.array([m.height for _, m in doors])
-    med = float(np.median(h))
-    keep = np.abs(h - med) <= options.door_outlier_ratio * med
+    keep = agreeing_doors(h, options.door_outlier_ratio)
     kept = [m for (_, m), k in zip(doors, keep) if k]
     h = h[keep]
     med = float(np.median(h))
@@ -134,6 +133,16 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
                          "top_from": m.top_from, "bottom_from": m.bottom_from, "used": bool(k)}
                         for (c, m), k in zip(doors, keep)]}
     return ScaleCue("door_height", factor, math.sqrt(rel2), detail)
+
+
+def agreeing_doors(heights: np.ndarray, ratio: float) -> np.ndarray:
+    """Which doors count: those within ``ratio`` of the heights' median (a door seen in part, or two
+    stacked doors grouped as one, are set aside). When none is (two doors far apart, their median
+    between them), all count: their spread then makes the cue's error as large as their disagreement,
+    and the fusion weighs it by that, instead of the cue having no door at all."""
+    med = float(np.median(heights))
+    keep = np.abs(heights - med) <= ratio * med
+    return keep if keep.any() else np.ones(len(heights), bool)
 
 
 def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: float | None,

@@ -9,7 +9,7 @@ cloud: the same doors' heights came within 0.5 % there.
 
 ``lifted_door_cue`` takes the doors of ``openings.json`` (metres at the run's scale), turns their
 heights back into sfm units, and is ``door_height_m`` over their median, a door more than
-``door_outlier_ratio`` off it set aside (a door seen in part). Its error adds the doors' spread (a
+``door_outlier_ratio`` off it set aside (a door seen in part; ``doors.agreeing_doors``). Its error adds the doors' spread (a
 median's standard error, ``doors.MEDIAN_SE_FACTOR``) and, since it does not average over doors, a
 mask edge's bias: ``door_mask_bias_px`` of a pixel's height on the wall at the top and at the foot
 (``pixel_m``, the median over the views that saw the door).
@@ -23,21 +23,23 @@ import numpy as np
 
 from ..options import OrientOptions
 from .cues import ScaleCue
-from .doors import MEDIAN_SE_FACTOR
+from .doors import MEDIAN_SE_FACTOR, agreeing_doors
 
 
 def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: float,
                     options: OrientOptions) -> ScaleCue | None:
     """``door_height_m`` over the median height of ``doors`` (``openings.json`` entries, metres at
     ``metres_per_unit``), or None when no door has a height. The detail lists every door as the
-    orient stage's door cue does (``height_sfm``, ``height_m`` at this cue's scale, ``used``)."""
-    usable = [d for d in doors if d.get("height", 0) > 0]
+    orient stage's door cue does (``height_sfm``, ``height_m`` at this cue's scale, ``used``). A door
+    without ``pixel_m`` (the size of a pixel on its wall) is left out."""
+    # A door without its pixel size (an openings.json from before the lift wrote it) has no edge
+    # error: a cue of error 0 would be taken as a given, exact scale.
+    usable = [d for d in doors if d.get("height", 0) > 0 and (d.get("pixel_m") or 0) > 0]
     if not usable or not metres_per_unit > 0:
         return None
     h = np.array([d["height"] / metres_per_unit for d in usable])  # sfm units
-    pixel = np.array([(d.get("pixel_m") or 0.0) / metres_per_unit for d in usable])
-    med = float(np.median(h))
-    keep = np.abs(h - med) <= options.door_outlier_ratio * med
+    pixel = np.array([d["pixel_m"] / metres_per_unit for d in usable])
+    keep = agreeing_doors(h, options.door_outlier_ratio)
     med = float(np.median(h[keep]))
     n = int(keep.sum())
     rel2 = 0.0
