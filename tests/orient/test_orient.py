@@ -324,3 +324,21 @@ def test_door_top_from_masks_and_points_is_averaged_where_they_agree_else_the_ga
     assert m.height == pytest.approx(2.3, abs=1e-9)
     assert m.relative_uncertainty * m.height == pytest.approx(math.hypot(0.01, 2.3 - top_points), rel=1e-6)
     assert m.systematic * m.height == pytest.approx(opts.door_mask_bias_px * pixel, rel=1e-9)
+
+
+def test_the_mask_cache_hands_each_name_its_own_mask_when_a_name_comes_twice(tmp_path, monkeypatch):
+    import cv2
+
+    from image2bim.orient import door_masks
+
+    ws = Workspace(tmp_path / "ws")
+    ws.masks.mkdir(parents=True)
+    for i, name in enumerate("abc"):
+        cv2.imwrite(str(ws.mask_path(name)), np.full((4, 6), i + 1, np.uint8))
+    cache = door_masks._MaskCache(ws)
+    cache.get("b")  # kept before the loop
+    got = [int(m[0, 0]) for m in cache.each(["a", "b", "a", "c"])]
+    assert got == [1, 2, 1, 3]
+    # With no room to keep any, each is read where it comes.
+    monkeypatch.setattr(door_masks, "MASK_CACHE_BYTES", 0)
+    assert [int(m[0, 0]) for m in door_masks._MaskCache(ws).each(["c", "a", "c"])] == [3, 1, 3]

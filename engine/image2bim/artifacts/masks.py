@@ -41,7 +41,8 @@ def read_masks(ws: Workspace, wanted: Iterable[tuple[str, tuple[int, int] | None
     while the caller works on this one (OpenCV's decoder lets go of the GIL). A 12 MP mask takes
     60 ms to decode, and the cloud, walls and openings stages each read every view's mask in turn.
 
-    At most two masks are held at once. An unreadable mask raises where ``read_mask`` would have,
+    At most three masks are held at once: the one the caller works on, the next (decoded) and the
+    one after it (decoding). An unreadable mask raises where ``read_mask`` would have,
     after the masks before it were yielded.
     """
     wanted = iter(wanted)

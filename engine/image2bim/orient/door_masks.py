@@ -54,13 +54,16 @@ class _MaskCache:
 
     def each(self, names: list[str]):
         """The masks of ``names`` in order; those not kept decode one ahead (``read_masks``)."""
-        fresh = read_masks(self.ws, ((name, None) for name in names if name not in self.masks))
-        for name in names:
-            yield self.masks[name] if name in self.masks else self._keep(name, next(fresh))
+        # Which are kept is decided before the first read: a mask kept during the loop (a name listed
+        # twice) must not shift the decoded stream against the names.
+        kept = [name in self.masks for name in names]
+        fresh = read_masks(self.ws, ((name, None) for name, k in zip(names, kept) if not k))
+        for name, k in zip(names, kept):
+            yield self.masks[name] if k else self._keep(name, next(fresh))
 
     def _keep(self, name: str, mask: np.ndarray | None) -> np.ndarray | None:
         size = 0 if mask is None else int(mask.nbytes)
-        if self.nbytes + size <= MASK_CACHE_BYTES:
+        if name not in self.masks and self.nbytes + size <= MASK_CACHE_BYTES:
             self.masks[name] = mask
             self.nbytes += size
         return mask
