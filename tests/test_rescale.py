@@ -12,10 +12,21 @@ from image2bim.evaluate import evaluate
 from image2bim.export import export_bim
 from image2bim.openings import extract_openings
 from image2bim.orient import orient_and_scale
+from image2bim.progress import Progress
 from image2bim.rescale import rescale
 from image2bim.schema import load_bim
 from image2bim.walls import extract_walls
 from image2bim.workspace import Workspace
+
+
+class _Stages(Progress):
+    def __init__(self):
+        super().__init__()
+        self.names = []
+
+    def start_stage(self, name):
+        self.names.append(name)
+        super().start_stage(name)
 
 
 @pytest.fixture()
@@ -40,8 +51,11 @@ def test_a_measured_wall_rescales_the_run_to_the_true_size(unscaled_run):
     true_long = max(((w["end"][0] - w["start"][0]) ** 2 + (w["end"][1] - w["start"][1]) ** 2) ** 0.5
                     for w in truth["walls"])
     poses_before = ws.poses_json.read_bytes()
-    res = rescale(ws, {"known_lengths": ((longest["id"], true_long),)})
+    progress = _Stages()
+    res = rescale(ws, {"known_lengths": ((longest["id"], true_long),)}, progress)
     assert res.method == "known_length" and res.before == 1.0
+    # No door height: no door is measured on the walls.
+    assert progress.names == ["orient", "walls", "openings", "layout", "export"]
     after = load_bim(ws.bim_json)
     assert after["source"]["scale"]["method"] == "known_length"
     assert after["source"]["scale"]["cues"][0]["name"] == "known_length"

@@ -13,7 +13,8 @@ measured on walls). It
 The cloud, the poses and the masks are not touched, so it costs what those four stages cost.
 
 ``lifted_doors`` is the same idea for the door height, and ``image2bim run`` runs it after the
-openings stage whenever a door height is given: the doors lifted onto the walls are measured
+openings stage whenever a door height is given and the openings are lifted from the masks
+(``measures_lifted``): the doors lifted onto the walls are measured
 (``orient.lifted``) and orient, walls and openings run again with that cue in place of the orient
 stage's own door cue. Its record (stage ``doors_lifted``) keeps the cue with what it was measured
 from, so that a resumed run hands it to the orient stage (``lifted_memo``) and every stage skips.
@@ -109,7 +110,7 @@ def rescale(ws: Workspace, changes: dict, progress: Progress | None = None,
         progress.start_stage(name)
         fn(ws, o, progress)
         progress.end_stage()
-    if not measured:  # a new door height (or none measured on the walls yet): measure the doors there
+    if measures_lifted(opts, opening_opts) and not measured:  # a new door height, or none measured there yet
         progress.start_stage("door-height")
         lifted_doors(ws, opts, wall_opts, opening_opts, progress, tuple(extra))
         progress.end_stage()
@@ -132,10 +133,11 @@ LIFTED = "doors_lifted"
 def _lifted_stamp(ws: Workspace, orient_options: OrientOptions, walls_options: WallOptions,
                   openings_options: OpeningOptions) -> dict:
     """What the lifted doors depend on: the options of the stages that made them and their inputs
-    (the cloud, the poses, and the frames, which name the masks)."""
+    (the cloud, the poses, the frames and the masks, which the openings stage lifts)."""
     from .stages import file_signature, options_dict
 
     inputs = [p for p in (ws.cloud, ws.poses_json, ws.frames_json) if p.exists()]
+    inputs += sorted(ws.masks.glob("*.png")) if ws.masks.is_dir() else []
     return {"orient": options_dict(orient_options), "walls": options_dict(walls_options),
             "openings": options_dict(openings_options), "inputs": [file_signature(p) for p in inputs]}
 
@@ -168,7 +170,8 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     """After a run's openings stage: the door-height cue measured on its lifted doors
     (``orient.lifted``); when it moves the fused scale by more than the new scale's standard error,
     orient (with it in place of the orient stage's own door cue, and the cues ``also``), walls and
-    openings run again. Returns the cue, or None (no door lifted, or ``door_from_openings`` off).
+    openings run again. Returns the cue, or None: no door height, ``door_from_openings`` off, an
+    openings method other than ``lift``, or no door lifted onto a wall fitted to points.
     Only doors on walls fitted to points count (a wall drawn from the masks' floor line alone
     carries its depth error into the door). Recorded as stage ``doors_lifted`` (the cue, whether it
     was applied, the change) so that a resumed run skips all of it."""

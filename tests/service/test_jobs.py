@@ -91,6 +91,8 @@ def test_job_progress_is_monotonic_over_the_weighted_stages(store, tmp_path):
     state = store.create(str(tmp_path), None, {})
     stages = planned_stages(masks=True, backend="sparse")
     assert stages == ["frames", "poses", "cloud", "orient", "walls", "openings", "layout", "export"]
+    # With a door height the doors are measured again on the walls, after the openings.
+    assert planned_stages(masks=True, backend="sparse", lifted=True)[5:7] == ["openings", "door-height"]
     progress = JobProgress(store, state, stages, None, min_interval_s=0.0)
     seen = []
     for name in stages:

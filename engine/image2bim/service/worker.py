@@ -28,7 +28,7 @@ from .ownership import JobLock, die_with_parent, parent_alive
 
 #: Rough share of a job's time per stage, for the overall progress 0..1 (poses dominates on CPU).
 STAGE_WEIGHTS = {"frames": 1.0, "segment": 6.0, "poses": 12.0, "cloud": 1.0, "nerf": 12.0, "orient": 1.5,
-                 "walls": 1.0, "openings": 1.5, "layout": 1.0, "export": 1.0}
+                 "walls": 1.0, "openings": 1.5, "door-height": 1.5, "layout": 1.0, "export": 1.0}
 
 
 class FlagEvent:
@@ -54,10 +54,12 @@ class FlagEvent:
         return True
 
 
-def planned_stages(masks: bool, backend: str) -> list[str]:
-    """Stage names in pipeline order (``image2bim.pipeline``), for the progress weights."""
+def planned_stages(masks: bool, backend: str, lifted: bool = False) -> list[str]:
+    """Stage names in pipeline order (``image2bim.pipeline``), for the progress weights. ``lifted``:
+    the run measures the doors on the walls after the openings (``rescale.measures_lifted``), which
+    may run orient, walls and openings again."""
     names = ["frames"] + ([] if masks else ["segment"]) + ["poses", "nerf" if backend == "nerf" else "cloud"]
-    return names + ["orient", "walls", "openings", "layout", "export"]
+    return names + ["orient", "walls", "openings"] + (["door-height"] if lifted else []) + ["layout", "export"]
 
 
 class JobProgress(Progress):
@@ -142,6 +144,7 @@ def run_job(store_root, job_id: str) -> str:
 def _run_claimed(store: JobStore, state) -> None:
     from ..errors import Cancelled, Image2BimError
     from ..pipeline import choose_backend, run_pipeline
+    from ..rescale import measures_lifted
     from .models import JobOptions, run_options
 
     job_id = state.id
@@ -157,7 +160,8 @@ def _run_claimed(store: JobStore, state) -> None:
     try:
         options = run_options(JobOptions(**state.options))
         backend, _ = choose_backend(options.backend)
-        progress = JobProgress(store, state, planned_stages(state.masks is not None, backend),
+        lifted = measures_lifted(options.orient, options.openings)
+        progress = JobProgress(store, state, planned_stages(state.masks is not None, backend, lifted),
                                FlagEvent(store.cancel_flag(job_id)))
         result = run_pipeline(state.images, store.work_dir(job_id), masks=state.masks, options=options,
                               progress=progress)
