@@ -81,7 +81,8 @@ def _stage_runner(result: RunResult, progress: Progress):
 def _from_cloud_on(stage, ws: Workspace, options: RunOptions, result: RunResult, run_info: dict,
                    progress: Progress) -> RunResult:
     """The stages after the cloud, whichever way it came: orient to openings; with a door height,
-    orient, walls and openings once more with the doors' heights measured on the walls (``door-height``);
+    the doors' heights measured on the walls (``door-height``), and orient, walls and openings once more
+    with them when they move the scale by more than its error;
     layout and export; then the rescale by known lengths (they are measured on the walls, so they
     rescale a finished run: orient, walls, openings and export once more; seconds)."""
     from . import export, layout, openings, orient, walls
@@ -191,7 +192,8 @@ def pose_warnings(ws) -> str:
         out += (f"WARNING: {len(left)} frame(s) were left out ({', '.join(left[:3])}{' ...' if len(left) > 3 else ''}): "
                 f"placing them contradicted {len(rejected)} strongly matched photo pair(s): {named(rejected)} "
                 "(take more photos where the walk passes between them)\n")
-    for aside in counts.get("join_set_aside") or []:
+    # A model set aside whose frames the second pass then placed one by one left nothing out.
+    for aside in (counts.get("join_set_aside") or []) if counts.get("unregistered") else []:
         out += (f"WARNING: {aside['images']} frame(s) mapped as a model of their own could not be joined to the "
                 f"rest: {aside['reason']} (take more photos where the walk passes between them)\n")
     return out

@@ -129,8 +129,12 @@ def test_the_run_names_a_model_it_could_not_join(tmp_path):
     from image2bim.workspace import Workspace
 
     ws = Workspace(tmp_path / "ws").create()
-    record_stage(ws, "poses", {}, [], 1.0, {"join_set_aside": [
-        {"images": 27, "reason": "9 of 34 shared points agree (need 17)"}]})
-    assert pose_warnings(ws) == ("WARNING: 27 frame(s) mapped as a model of their own could not be joined to "
-                                 "the rest: 9 of 34 shared points agree (need 17) (take more photos where the "
-                                 "walk passes between them)\n")
+    aside = [{"images": 27, "reason": "9 of 34 shared points agree (need 17)"}]
+    left_out = [f"frame_{i:04d}" for i in range(63, 90)]
+    record_stage(ws, "poses", {}, [], 1.0, {"join_set_aside": aside, "unregistered": left_out})
+    assert pose_warnings(ws).endswith("WARNING: 27 frame(s) mapped as a model of their own could not be joined to "
+                                      "the rest: 9 of 34 shared points agree (need 17) (take more photos where the "
+                                      "walk passes between them)\n")
+    # The second pass placed them after all: nothing was left out, nothing to warn of.
+    record_stage(ws, "poses", {}, [], 1.0, {"join_set_aside": aside, "unregistered": []})
+    assert pose_warnings(ws) == ""

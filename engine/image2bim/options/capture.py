@@ -147,6 +147,10 @@ class PosesOptions:
     """See ``join_min_inliers``."""
     join_max_reproj_px: float = 4.0
     """A shared point agrees with the join when the larger model's photo sees it within this."""
+    join_ransac_spread_fraction: float = 0.05
+    """The robust similarity's 3D tolerance, as a share of the shared points' median distance from
+    their median (the models' units are arbitrary); the pixels (``join_max_reproj_px``) then decide
+    which agree."""
     join_rounds: int = 3
     """Rounds of triangulation and bundle adjustment (robust, Cauchy loss) of a joined model: on an
     apartment walk (seed 31) the camera centres were 22, 7 and 7 mm from the truth at most after one,

@@ -139,10 +139,11 @@ def similarity(big, shared: SharedPoints, options):
 
     if len(shared.big) < max(3, options.join_min_inliers):
         return None, 0
+    spread = float(np.median(np.linalg.norm(shared.big - np.median(shared.big, axis=0), axis=1)))
+    if not spread > 0:  # most shared points coincide: no similarity to find
+        return None, 0
     ransac = pycolmap.RANSACOptions()
-    # The models' units are arbitrary: RANSAC's 3D tolerance is a share of the points' spread, and the
-    # pixels decide what agrees.
-    ransac.max_error = 0.05 * float(np.median(np.linalg.norm(shared.big - np.median(shared.big, axis=0), axis=1)))
+    ransac.max_error = options.join_ransac_spread_fraction * spread
     ransac.random_seed = int(options.seed)
     found = pycolmap.estimate_sim3d_robust(shared.small, shared.big, ransac)
     if not found or found.get("tgt_from_src") is None:
@@ -218,7 +219,8 @@ def merged(big, small, workdir: str):
 
 def refine(rec, database, image_dir, pipeline, options, workdir: str, token=None):
     """``join_rounds`` of triangulating every point again with the poses fixed, then a robust bundle
-    adjustment of poses and points (intrinsics refined as the mapper's ``pipeline`` options say)."""
+    adjustment of poses and points (intrinsics refined as the mapper's ``pipeline`` options say).
+    ``token``: a pycolmap CancellationToken; once it is cancelled no further round starts."""
     import pycolmap
 
     adjust = pycolmap.BundleAdjustmentOptions()
@@ -233,7 +235,9 @@ def refine(rec, database, image_dir, pipeline, options, workdir: str, token=None
         os.makedirs(out, exist_ok=True)
         rec = pycolmap.triangulate_points(rec, str(database), str(image_dir), out, clear_points=True,
                                           options=pipeline, cancellation_token=token)
-        pycolmap.bundle_adjustment(rec, adjust)
+        pycolmap.bundle_adjustment(rec, adjust, cancellation_token=token)
+        if token is not None and token.is_cancelled():
+            raise InterruptedError("poses: cancelled while joining the models")
     return rec
 
 
@@ -243,7 +247,8 @@ def join_models(best, others, database, image_dir, pipeline, options, workdir: s
 
     ``check(model)``: the strongly matched pairs a model contradicts (``poses.consistency``); a join
     that makes the model contradict pairs the model before it did not is set aside. ``token``: a
-    pycolmap CancellationToken the triangulation watches."""
+    pycolmap CancellationToken the triangulation and the bundle adjustment watch (a cancel raises
+    ``InterruptedError``, as pycolmap's own interrupted calls do)."""
     from .mapping import keep_first_pass
 
     joins, set_aside = [], []
