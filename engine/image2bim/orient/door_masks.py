@@ -33,6 +33,8 @@ class Edges(NamedTuple):
     top_pixel: float
     """Size of a pixel where the views read the top, sfm units (a mask's bias is counted in pixels)."""
     bottom_pixel: float | None
+    face_from: str = "wall points"
+    """What the face the top was read on came from (``_DoorLines.face_from``)."""
 
 
 MASK_CACHE_BYTES = 256 * 2 ** 20
@@ -102,10 +104,19 @@ class MaskViews:
         """
         return self.doors_edges([door], walls, options)[0]
 
-    def doors_edges(self, doors: list[np.ndarray], walls: np.ndarray, options: OrientOptions) -> list["Edges | None"]:
+    def doors_edges(self, doors: list[np.ndarray], walls: np.ndarray, options: OrientOptions,
+                    floor_z: float | None = None) -> list["Edges | None"]:
         """``door_edges`` of each door, with the views outermost: each mask is read once for every
-        door and line (a 12 MP mask is 12 MB, too many to keep them all)."""
+        door and line (a 12 MP mask is 12 MB, too many to keep them all).
+
+        ``floor_z``: the floor's height (rotated sfm frame). A door with too few wall points beside it
+        (a blank wall) has its face from where the masks show that wall meeting the floor beside it
+        (``faces_from_floor_line``), read in a first pass over the views that see it."""
         setups = [_DoorLines.of(door, walls, options) if self.views else None for door in doors]
+        if floor_z is not None and any(s is not None and s.face_from == "leaf" for s in setups):
+            faces = self.faces_from_floor_line(setups, floor_z, options)
+            setups = [s if f is None else _DoorLines.of(door, walls, options, face=f)
+                      for door, s, f in zip(doors, setups, faces)]
         found: list[dict] = [{} for _ in doors]  # per door: (line, view) -> (top, bottom) reads
         seen_by = {}  # per view index: (door, line, its pixels, which are inside) whose middle it sees
         for vi, v in enumerate(self.views):
@@ -126,8 +137,58 @@ class MaskViews:
                 read = _line_edges(mask, uv, inside, setups[d], setups[d].lines[li][1])
                 if read is not None:
                     found[d][(li, vi)] = read
-        return [None if lines is None else _edges(found[d], self.views, options)
+        return [None if lines is None else _edges(found[d], self.views, options, lines.face_from)
                 for d, lines in enumerate(setups)]
+
+
+    def faces_from_floor_line(self, setups: list["_DoorLines | None"], floor_z: float,
+                              options: OrientOptions) -> list[float | None]:
+        """For each door whose face fell back to its leaf (``face_from`` "leaf"), the across-offset of
+        its wall's face from the masks, or None: every wall-over-floor contact (``contact_pixels``,
+        the ground's clearance and tilt) in the views that see the door's middle, lifted onto the
+        floor plane z = ``floor_z``, beside the door along its wall (as the wall points are sought)
+        and within ``door_face_search_fraction`` of its rough height of the leaf; their median, when
+        there are at least ``door_face_min_points``. The masks outline the opening on the face, so
+        reading the top on the leaf, set back behind it, makes a door seen from below too tall (a
+        blank-walled room's door by 0.4-0.8 %)."""
+        from ..geometry.camera import pixel_rays
+        from ..geometry.contacts import contact_pixels
+        from ..labels import FLOOR, WALL
+
+        wanted = [s if s is not None and s.face_from == "leaf" else None for s in setups]
+        seen_by: dict[int, list[int]] = {}
+        for vi, v in enumerate(self.views):
+            k = v.intrinsics
+            for d, s in enumerate(wanted):
+                if s is None:
+                    continue
+                uv, depth = project(s.lines[0][0][s.mid][None], k, v.pose)
+                if depth[0] > 0 and 0 <= uv[0, 0] < k.width and 0 <= uv[0, 1] < k.height:
+                    seen_by.setdefault(vi, []).append(d)
+        offsets: list[list[np.ndarray]] = [[] for _ in setups]
+        looking = list(seen_by)
+        for vi, mask in zip(looking, self.each([self.views[vi] for vi in looking])):
+            view = self.views[vi]
+            if mask is None or mask.shape != (view.intrinsics.height, view.intrinsics.width):
+                continue
+            px, _ = contact_pixels(mask, view, WALL, FLOOR, options.ground_clear_px, options.ground_max_tilt_deg,
+                                   looking=-1)
+            if not len(px):
+                continue
+            o, ray = pixel_rays(view.intrinsics, view.pose, px)
+            t = (floor_z - o[:, 2]) / ray[:, 2]  # rays that go down (looking=-1)
+            xy = o[:, :2] + t[:, None] * ray[:, :2]
+            for d in seen_by[vi]:
+                s = wanted[d]
+                u, n = s.frame.along_of(xy), s.frame.across_of(xy)
+                beside = (np.abs(u) <= 0.5 * (s.frame.u1 - s.frame.u0) + 0.5 * s.rough) & \
+                    (np.abs(n - s.leaf) <= options.door_face_search_fraction * s.rough)
+                offsets[d].append(n[beside & (t > 0)])
+        out: list[float | None] = []
+        for found in offsets:
+            n = np.concatenate(found) if found else np.zeros(0)
+            out.append(float(np.median(n)) if len(n) >= options.door_face_min_points else None)
+        return out
 
 
 def _line_edges(mask: np.ndarray, uv: np.ndarray, inside: np.ndarray, lines: "_DoorLines", plane: float):
@@ -162,9 +223,16 @@ class _DoorLines(NamedTuple):
     step: float
     face: float
     leaf: float
+    face_from: str
+    """"wall points" (beside the door), "floor line" (given: ``faces_from_floor_line``) or "leaf"."""
+    frame: DoorFrame
+    rough: float
 
     @staticmethod
-    def of(door: np.ndarray, walls: np.ndarray, options: OrientOptions) -> "_DoorLines | None":
+    def of(door: np.ndarray, walls: np.ndarray, options: OrientOptions,
+           face: float | None = None) -> "_DoorLines | None":
+        """``face``: the wall face's across-offset when known otherwise; else from the wall points
+        beside the door, or the leaf's plane when they are too few."""
         z = door[:, 2]
         lo, hi = np.percentile(z, [options.door_rough_trim_pct, 100.0 - options.door_rough_trim_pct])
         rough = hi - lo
@@ -176,7 +244,12 @@ class _DoorLines(NamedTuple):
         beside = (np.abs(wu) <= 0.5 * (u1 - u0) + 0.5 * rough) & \
             (np.abs(wn) <= options.door_face_search_fraction * rough)
         leaf = float(np.median(frame.across_of(door)))
-        face = float(np.median(wn[beside])) if beside.sum() >= options.door_face_min_points else leaf
+        if face is not None:
+            face_from = "floor line"
+        elif beside.sum() >= options.door_face_min_points:
+            face, face_from = float(np.median(wn[beside])), "wall points"
+        else:
+            face, face_from = leaf, "leaf"
         step = rough / options.door_mask_line_steps
         zs = np.arange(lo - 0.5 * rough, hi + 0.5 * rough, step)
         mid = int(np.argmin(np.abs(zs - 0.5 * (lo + hi))))
@@ -189,10 +262,10 @@ class _DoorLines(NamedTuple):
             for plane in dict.fromkeys((face, leaf)):
                 xy = centre + along * uc + across * plane
                 lines.append((np.column_stack([np.full(len(zs), xy[0]), np.full(len(zs), xy[1]), zs]), plane))
-        return _DoorLines(lines, zs, mid, step, face, leaf)
+        return _DoorLines(lines, zs, mid, step, face, leaf, face_from, frame, float(rough))
 
 
-def _edges(found: dict, views: list[View], options: OrientOptions) -> "Edges | None":
+def _edges(found: dict, views: list[View], options: OrientOptions, face_from: str = "wall points") -> "Edges | None":
     """``Edges`` from the reads of one door, in the order line by line, then view by view."""
     tops, bottoms = {}, {}  # view name -> that view's edge heights along the lines
     for li, vi in sorted(found):
@@ -206,8 +279,8 @@ def _edges(found: dict, views: list[View], options: OrientOptions) -> "Edges | N
         return None
     bottom = robust_edge(bottoms, options)
     if bottom is None:
-        return Edges(top[0], top[1], None, None, _pixel(tops), None)
-    return Edges(top[0], top[1], bottom[0], bottom[1], _pixel(tops), _pixel(bottoms))
+        return Edges(top[0], top[1], None, None, _pixel(tops), None, face_from)
+    return Edges(top[0], top[1], bottom[0], bottom[1], _pixel(tops), _pixel(bottoms), face_from)
 
 
 def _pixel(per_view: dict) -> float:

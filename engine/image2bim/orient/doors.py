@@ -107,7 +107,7 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
     members = [door_r[groups == g] for g in range(groups.max() + 1 if len(groups) else 0)]
     members = [m for m in members if len(m) >= least]
     # All doors at once: each mask is read once for them all.
-    read = masks.doors_edges(members, walls, options) if masks is not None else [None] * len(members)
+    read = masks.doors_edges(members, walls, options, floor_z) if masks is not None else [None] * len(members)
     for member, edges in zip(members, read):
         few = len(member) < options.door_min_points
         if few and edges is None:  # too few points to measure it from them alone
@@ -185,6 +185,10 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
         top_from = "door points"
     sys2 = 0.0  # squared systematic part, sfm units^2
     if edges is not None:
+        # Where the masks' top was read: on the face found from the wall points (said as "masks"), the
+        # face from the masks' floor line, or the leaf (no face found: a door seen from below reads tall).
+        read = {"floor line": "masks (on the face from the floor line)", "leaf": "masks (on the leaf)"}.get(
+            edges.face_from, "masks")
         # Two independent reads of one edge: where they agree, each sharpens the other (imperfect
         # masks err by whole views); where they do not, the masks' edge is kept, but its error is
         # at least the disagreement, since one of the two is wrong.
@@ -193,11 +197,11 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
             w_mask = top_var / max(top_var + edges.top_se ** 2, 1e-300)
             top, top_var = top + w_mask * gap, edges.top_se ** 2 * top_var / max(top_var + edges.top_se ** 2, 1e-300)
             sys2 += (w_mask * options.door_mask_bias_px * edges.top_pixel) ** 2
-            top_from = f"masks and {top_from}"
+            top_from = f"{read} and {top_from}"
         else:
             top, top_var = edges.top, edges.top_se ** 2 + gap ** 2
             sys2 += (options.door_mask_bias_px * edges.top_pixel) ** 2
-            top_from = "masks"
+            top_from = read
     var += top_var
 
     fd = np.linalg.norm(floor[:, :2] - centre, axis=1) if len(floor) else np.zeros(0)
