@@ -12,7 +12,7 @@ from image2bim.errors import InputError, StageError
 from image2bim.geometry.camera import project
 from image2bim.artifacts.alignment import load_alignment, load_world_cloud, load_world_views
 from image2bim.orient import orient_and_scale
-from image2bim.labels import DOOR, FLOOR
+from image2bim.labels import DOOR, FLOOR, WALL
 from image2bim.options import OrientOptions
 from image2bim.stages import read_record
 from image2bim.workspace import Workspace
@@ -162,7 +162,7 @@ def test_second_run_is_skipped_and_a_changed_option_reruns(box, tmp_path):
     assert read_record(ws, "orient")["counts"]["doors"] == 3
 
 
-def _rendered_room(tmp_path, floor_points=True, door_points=None):
+def _rendered_room(tmp_path, floor_points=True, door_points=None, wall_points=True):
     """A workspace of true-depth points and label masks of a rendered room (doors' leaves set back
     behind the wall face, as the synthetic buildings are) in an arbitrary frame scaled by ``a``;
     ``door_points``: keep only this many door-labelled points, spread over the door's height.
@@ -199,6 +199,8 @@ def _rendered_room(tmp_path, floor_points=True, door_points=None):
     world = np.concatenate(pts) + rng.normal(0, 0.005, (16 * 400, 3))
     labels = np.concatenate(labels)
     keep = np.ones(len(world), bool) if floor_points else labels != FLOOR
+    if not wall_points:  # blank walls: SfM finds nothing on them
+        keep &= labels != WALL
     if door_points is not None:
         door = np.flatnonzero(labels == DOOR)
         spread = door[np.argsort(world[door, 2])][np.linspace(0, len(door) - 1, door_points).astype(int)]
@@ -263,6 +265,19 @@ def test_without_floor_points_the_door_bottom_is_read_off_the_masks_on_the_leaf(
     assert not np.any(read_cloud(ws.cloud).labels == FLOOR)
     alignment = orient_and_scale(ws, OrientOptions(door_height_m=h)).alignment
     assert alignment.scale_factor * a == pytest.approx(1.0, abs=0.004)
+
+
+def test_a_door_in_a_blank_wall_has_its_top_read_on_the_face_the_masks_floor_line_gives(tmp_path):
+    """No wall points beside the door: the face its top is read on comes from where the masks show
+    the wall meeting the floor beside it. Read on the leaf instead, 8 cm behind the face, the top of
+    a door seen from below came out high: the scale 0.63 % small here (now 0.09 %), and the masks'
+    top so far from the door points' that its error had to take in the gap (1.28 %, now 0.69 %)."""
+    ws, a, h = _rendered_room(tmp_path, wall_points=False)
+    assert not np.any(read_cloud(ws.cloud).labels == WALL)
+    alignment = orient_and_scale(ws, OrientOptions(door_height_m=h)).alignment
+    door = next(c for c in alignment.cues if c["name"] == "door_height")["detail"]["doors"][0]
+    assert door["top_from"].startswith("masks (on the face from the floor line)")
+    assert alignment.scale_factor * a == pytest.approx(1.0, abs=0.003)
 
 
 def test_door_edge_from_views_is_a_pixel_weighted_median_without_outliers():
@@ -342,3 +357,28 @@ def test_the_mask_cache_hands_each_name_its_own_mask_when_a_name_comes_twice(tmp
     # With no room to keep any, each is read where it comes.
     monkeypatch.setattr(door_masks, "MASK_CACHE_BYTES", 0)
     assert [int(m[0, 0]) for m in door_masks._MaskCache(ws).each(["c", "a", "c"])] == [3, 1, 3]
+
+
+def test_a_few_stray_wall_normals_do_not_tilt_up_off_many_floor_normals():
+    """A blank wall gives SfM a few points, and their local planes are no wall's: a plain room's 57
+    wall normals lay 21 degrees off horizontal at the median and tilted up by 6 degrees when they
+    counted as much as its 7,279 floor normals. Up comes from the floor first, then each family
+    counts by its scatter, so they barely move it; many good wall normals still count."""
+    from image2bim.orient.axes import estimate_up
+
+    rng = np.random.default_rng(0)
+    up = np.array([0.0, 0.0, 1.0])
+
+    def unit(v):
+        return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+    floor = unit(up + rng.normal(0.0, 0.02, (5000, 3)))
+    lean = np.radians(rng.uniform(10.0, 24.0, 60))  # one blank wall's stray normals, all leaning one way
+    phi = rng.uniform(-0.3, 0.3, 60)
+    stray = np.column_stack([np.cos(lean) * np.cos(phi), np.cos(lean) * np.sin(phi), np.sin(lean)])
+    assert _angle_deg(estimate_up(stray, floor, None, OrientOptions()), up) < 0.2
+    # Good walls (square, horizontal within a degree) with a tilted floor's few normals: the walls decide.
+    heading = rng.uniform(0, 2 * np.pi, 4000)
+    walls = unit(np.column_stack([np.cos(heading), np.sin(heading), rng.normal(0.0, 0.01, 4000)]))
+    tilted = unit(np.array([0.0, np.sin(0.05), np.cos(0.05)]) + rng.normal(0.0, 0.05, (60, 3)))
+    assert _angle_deg(estimate_up(walls, tilted, None, OrientOptions()), up) < 0.5

@@ -138,10 +138,14 @@ def test_wall_off_square_is_found(tmp_path):
     ws, res = _run(sc, tmp_path)
     assert len(res.walls) == 4
     _check_faces(res.walls, _true_in_estimate(sc, ws))
-    angles = sorted(math.degrees(math.acos(abs((np.array(w.end) - w.start) @ [1, 0]) / w.length))
+    # The plan axes follow the square walls. Which of the four quarter turns is x is not fixed (the
+    # dominant wall direction is found modulo 90 degrees; here it lies near 45 degrees in the sfm
+    # frame, so a few hundredths of a degree of up decide), so the angles are read modulo 90.
+    angles = sorted(math.degrees(math.acos(abs((np.array(w.end) - w.start) @ [1, 0]) / w.length)) % 90.0
                     for w in res.walls)
-    assert angles[0] < 0.5 and angles[1] < 0.5 and angles[3] > 89.5  # plan axes follow the square walls
-    assert angles[2] == pytest.approx(75.0, abs=1.0)  # the leaning one
+    off = [min(a, 90.0 - a) for a in angles]
+    assert sorted(off)[:3] == pytest.approx([0.0, 0.0, 0.0], abs=0.5)
+    assert sorted(off)[3] == pytest.approx(15.0, abs=1.0)  # the leaning one, 75 degrees off the others
 
 
 def test_collinear_pieces_apart_are_separate_walls(tmp_path):

@@ -74,6 +74,10 @@ class OrientOptions:
     vertical are ignored, degrees."""
     up_iterations: int = 4
     """Rounds of the up estimate, each dropping the normals that disagree with the previous one."""
+    up_min_normal_scatter_deg: float = 0.1
+    """Refining up, each family of normals (walls; floor and ceiling) is weighted by the inverse of its
+    scatter about the previous estimate, taken as at least this, degrees (a family that fits exactly
+    would otherwise take all the weight)."""
     degenerate_eigen_gap: float = 0.05
     """Walls alone fix up only when their normal spread's two smallest eigenvalues differ by this
     (unit normals); below it (all walls face one way) the cameras' upright axis picks up."""

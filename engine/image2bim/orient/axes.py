@@ -3,8 +3,9 @@
 Walls are vertical, so their normals are horizontal; floors and ceilings are level, so theirs are
 vertical. Each labelled point gets a local plane normal from its nearest neighbours (counted in
 points: no metric scale is needed); up is the direction most nearly perpendicular to the wall
-normals and parallel to the floor and ceiling normals, refined by dropping the normals that
-disagree with it; the cameras (mostly upright photos) settle the sign and a single facade's
+normals and parallel to the floor and ceiling normals (``estimate_up``: first from the floor and
+ceiling when there are enough, then both families, each weighted by its scatter), refined by
+dropping the normals that disagree with it; the cameras (mostly upright photos) settle the sign and a single facade's
 ambiguity. The plan axes follow the dominant wall direction; the origin is the plan middle of the
 walls at the floor's height.
 """
@@ -65,17 +66,25 @@ def estimate_up(wall_n, flat_n, camera_up, options: OrientOptions) -> np.ndarray
         return camera_up
     sin_tol = math.sin(math.radians(options.upright_tolerance_deg))
     cos_tol = math.cos(math.radians(options.upright_tolerance_deg))
+    least = math.sin(math.radians(options.up_min_normal_scatter_deg)) ** 2
     up = None
     for _ in range(options.up_iterations):
+        # The first estimate is the floor's and ceiling's alone when there are enough: their normals
+        # are up itself, while a blank wall's few points make normals that are no wall's (a plain
+        # room's 57 of them, 21 degrees off horizontal at the median, tilted up by 6 degrees when the
+        # two families counted alike). Then each family counts by the inverse of its own scatter
+        # about the estimate, so a handful of stray normals cannot outweigh many good ones.
+        walls = use_walls and (up is not None or not use_flat)
+        both = walls and use_flat  # one family alone: its mean (the degenerate test below reads it)
         a = np.zeros((3, 3))
-        if use_walls:
+        if walls:
             sel = wall_n if up is None else wall_n[np.abs(wall_n @ up) <= sin_tol]
             if len(sel):
-                a += sel.T @ sel / len(sel)
+                a += sel.T @ sel / (max(float(np.mean((sel @ up) ** 2)), least) if both else len(sel))
         if use_flat:
             sel = flat_n if up is None else flat_n[np.abs(flat_n @ up) >= cos_tol]
             if len(sel):
-                a -= sel.T @ sel / len(sel)
+                a -= sel.T @ sel / (max(float(np.mean(1.0 - (sel @ up) ** 2)), least) if both else len(sel))
         evals, evecs = np.linalg.eigh(a)
         new = evecs[:, 0]
         if not use_flat and evals[1] - evals[0] < options.degenerate_eigen_gap:
