@@ -223,6 +223,24 @@ def test_textured_box_room_unchanged_by_the_lines(tmp_path):
     assert eb.max() < 0.01 and (eb - ea).max() < 0.005, (ea, eb)
 
 
+def test_a_blank_room_with_points_on_one_wall_finds_the_walls_square_to_it(tmp_path):
+    """Only w0 has points (its face is the only point face, and its direction the only one the points
+    give); the other walls are blank. The masks' walls across w0 are found too: given only w0's
+    direction, their floor lines had none to snap to, and the room came out open (a plain room with
+    noisy masks: two walls, IoU 0)."""
+    walls_cloud = br.labelled_cloud_world(seed=1, far_cluster=False)
+    on_w0 = (walls_cloud.labels == WALL) & (np.abs(walls_cloud.points[:, 1]) < 0.05)
+    floor = _floor_cloud(np.array([[0, 0], [6, 0], [6, 4], [0, 4]], float), n=300, seed=2)
+    cloud = LabelledCloud(*(np.concatenate([getattr(walls_cloud, k)[on_w0], getattr(floor, k)])
+                            for k in ("points", "colors", "labels", "confidence")))
+    ws, _ = _box_workspace(tmp_path, cloud)
+    res = extract_walls(ws)
+    walls = load_walls(ws)
+    assert res.counts["sources"]["points"] == 1 and len(walls) == 4
+    err = _offset_errors(walls, [(s, e, n) for _, s, e, n in br.WALLS])
+    assert err.max() < 0.01, err
+
+
 @pytest.fixture(scope="module")
 def plain_room(tmp_path_factory):
     """A plain room rendered by ``image2bim.synth`` (16 frames, 320 x 240), its true poses and masks."""

@@ -2,9 +2,10 @@
 
 ``boundary_walls`` turns the straight pieces of every view into wall faces:
 
-1. plan directions: the given ones (the point-based faces'), else the pieces' own square frame (their
-   normals' angles folded modulo 90 degrees, the peak of the weighted histogram refined by a circular
-   mean over the pieces within ``snap_angle_deg``); a piece within ``snap_angle_deg`` of a direction
+1. plan directions: the given ones (the point-based faces'), and the pieces' own square frame where
+   no given one lies within ``snap_angle_deg`` (their normals' angles folded modulo 90 degrees, the
+   peak of the weighted histogram refined by a circular mean over the pieces within
+   ``snap_angle_deg``); a piece within ``snap_angle_deg`` of a direction
    is turned onto it and its offset refitted (weighted by each contact's plan error); pieces off every
    direction are dropped (a mask error, or a wall too oblique to tell from a kink);
 2. pieces on one direction with their cameras on the same side are one face when their offsets chain
@@ -202,7 +203,11 @@ def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z:
     counts = {"floor_pieces": len(pieces), "ceiling_pieces": 0, "faces": 0, "ceiling_z": None}
     if not pieces:
         return [], [], counts
-    dirs = list(directions) if directions else plan_directions(pieces, options)
+    # The point faces' directions, and the pieces' own square frame where none of them is near: a blank
+    # room whose one wall had points (by its door) left the masks' walls across it no direction, and
+    # the room open (IoU 0).
+    dirs = list(directions or [])
+    dirs += [d for d in plan_directions(pieces, options) if all(_gap(d, g) > options.snap_angle_deg for g in dirs)]
     faces, dropped = group_faces(pieces, dirs, options)
     ceiling = {vi: h.get("ceiling", []) for vi, h in heads.items()}
     margin = options.corner_snap_m
