@@ -71,6 +71,9 @@ def test_lift_partial_views_do_not_shrink_edges(lift_result):
     door = lift_result.doors[0]
     assert door["edges_measured"] == 4
     assert door["z_range"] == pytest.approx([0.0, 2.1], abs=0.03)
+    # Each edge's standard error from the views that measured it (exact masks: within a few mm).
+    measured = [se for se in door["edge_se_m"] if se is not None]
+    assert measured and all(0.0 <= se < 0.01 for se in measured)
 
 
 def test_lift_drops_a_blob_seen_in_one_view(lift_result):

@@ -56,3 +56,15 @@ def test_a_door_without_its_pixel_size_is_left_out_rather_than_given_no_edge_err
     assert [d["id"] for d in cue.detail["doors"]] == ["door1"]
     assert cue.relative_uncertainty > 0
     assert lifted_door_cue([old], 0.5, 2.10, OrientOptions()) is None
+
+
+def test_a_door_whose_views_disagree_carries_their_spread():
+    """Noisy masks move each view's edge by pixels: one door's top and foot read 2 cm apart across
+    views (``edge_se_m`` from the lift) err by that, more than the half pixel of the edges' bias."""
+    door = dict(_door(0, 2.05), edge_se_m=[None, None, 0.012, 0.009])
+    cue = lifted_door_cue([door], 0.5, 2.10, OrientOptions())
+    bias = math.sqrt(2) * 0.5 * 0.004 / 2.05
+    assert cue.relative_uncertainty == pytest.approx(math.hypot(bias, 0.015 / 2.05), rel=1e-6)
+    # An edge one view alone measured has no spread: the bias is all.
+    alone = dict(_door(0, 2.05), edge_se_m=[None, None, None, 0.009])
+    assert lifted_door_cue([alone], 0.5, 2.10, OrientOptions()).relative_uncertainty == pytest.approx(bias)

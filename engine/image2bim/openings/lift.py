@@ -17,7 +17,7 @@ from ..artifacts.alignment import load_world_cloud, load_world_views
 from ..artifacts.masks import read_masks
 from ..errors import StageError
 from ..geometry.camera import Intrinsics, pixel_rays
-from ..geometry.robust import biweight_location
+from ..geometry.robust import BIWEIGHT_C, MAD_TO_SIGMA, biweight_location
 from .boxes import KINDS, box_entry, recess_depth, rounded
 from .grouping import by_wall_and_kind, group_rects
 from .wall_face import WallFace, first_wall_hits, views_expecting
@@ -154,11 +154,14 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
     wall = walls[wi]
     support = sorted({r.view for r in group})
     box = np.empty(4)
+    edge_se: list[float | None] = [None] * 4
     edges = 0
     for e in range(4):
         measured = [r for r in group if r.valid[e]]
         if measured:
-            box[e] = biweight_location([r.box[e] for r in measured], weights=_precision(measured, e // 2))
+            values, weights = [r.box[e] for r in measured], _precision(measured, e // 2)
+            box[e] = biweight_location(values, weights=weights)
+            edge_se[e] = _edge_se(values, weights, box[e])
             edges += 1
         else:  # no view saw this edge: the partial views' envelope is a lower bound
             box[e] = min(r.box[e] for r in group) if e in (0, 2) else max(r.box[e] for r in group)
@@ -192,7 +195,23 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
     pixel = round(float(np.median(fz)), 6) if len(fz) else None  # a pixel's height on the wall, metres
     return box_entry(kind, wall, *box, depth, confidence, views=len(support),
                      full_views=len({r.view for r in group if r.valid.all()}), edges_measured=edges,
-                     pixel_m=pixel), None
+                     pixel_m=pixel, edge_se_m=[None if s is None else rounded(s, 6) for s in edge_se]), None
+
+
+def _edge_se(values: list[float], weights: np.ndarray, edge: float) -> float | None:
+    """The standard error of ``edge`` (metres on the wall), the weighted location of the views'
+    ``values``: the sandwich form sqrt(sum (w r)^2) / sum w of the residuals r, over the views the
+    biweight kept (within ``BIWEIGHT_C`` scaled MADs); None from fewer than two views. Noisy masks
+    move each view's edge by pixels, and one door measured by a few views then errs by that, which
+    the half pixel of ``orient.lifted``'s edge bias does not cover."""
+    if len(values) < 2:
+        return None
+    x, w = np.asarray(values, dtype=float), np.asarray(weights, dtype=float)
+    r = x - edge
+    scale = MAD_TO_SIGMA * float(np.median(np.abs(x - np.median(x))))
+    keep = np.abs(r) < BIWEIGHT_C * scale if scale > 0 else np.ones(len(x), bool)
+    keep = keep if keep.any() else np.ones(len(x), bool)
+    return float(np.sqrt(np.sum((w[keep] * r[keep]) ** 2)) / np.sum(w[keep]))
 
 
 def _precision(rects: list[Rect], axis: int) -> np.ndarray:

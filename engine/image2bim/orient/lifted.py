@@ -10,9 +10,10 @@ cloud: the same doors' heights came within 0.5 % there.
 ``lifted_door_cue`` takes the doors of ``openings.json`` (metres at the run's scale), turns their
 heights back into sfm units, and is ``door_height_m`` over their median, a door more than
 ``door_outlier_ratio`` off it set aside (a door seen in part; ``doors.agreeing_doors``). Its error adds the doors' spread (a
-median's standard error, ``doors.MEDIAN_SE_FACTOR``) and, since it does not average over doors, a
-mask edge's bias: ``door_mask_bias_px`` of a pixel's height on the wall at the top and at the foot
-(``pixel_m``, the median over the views that saw the door).
+median's standard error, ``doors.MEDIAN_SE_FACTOR``), each door's own error (the views' spread at its
+top and foot, ``edge_se_m``) and, since it does not average over doors, a mask edge's bias:
+``door_mask_bias_px`` of a pixel's height on the wall at the top and at the foot (``pixel_m``, the
+median over the views that saw the door).
 """
 
 from __future__ import annotations
@@ -46,8 +47,21 @@ def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: fl
     if n >= 2:
         rel2 += (MEDIAN_SE_FACTOR * float(np.std(h[keep], ddof=1)) / med) ** 2 / n
     rel2 += (math.sqrt(2.0) * options.door_mask_bias_px * float(np.median(pixel[keep])) / med) ** 2
+    # Each door's own reads: the views' spread at its top and foot (``edge_se_m``; a door whose edge
+    # one view alone measured adds nothing here), for the median of n doors as for their mean.
+    kept = [d for d, k in zip(usable, keep) if k]
+    own = [(_height_se(d), d["height"]) for d in kept]
+    rel2 += sum((se / height) ** 2 for se, height in own if se is not None) / n ** 2
     factor = door_height_m / med
     detail = {"from": "openings", "doors": [
         {"id": d.get("id"), "height_sfm": round(float(hi), 9), "height_m": round(float(hi) * factor, 4),
          "pixel_sfm": round(float(p), 9), "used": bool(k)} for d, hi, p, k in zip(usable, h, pixel, keep)]}
     return ScaleCue("door_height", factor, math.sqrt(rel2), detail)
+
+
+def _height_se(door: dict) -> float | None:
+    """A lifted door's height error from its top and bottom edges' (``openings.json`` ``edge_se_m``,
+    metres at the run's scale), or None when either edge has none."""
+    se = door.get("edge_se_m") or [None] * 4
+    top, bottom = se[3], se[2]
+    return None if top is None or bottom is None else math.hypot(top, bottom)
