@@ -141,3 +141,31 @@ def test_run_from_raw_images_with_the_tiny_models_goes_to_the_end(small_room_sfm
     assert "segment" in json.dumps(report)
     assert len(list((out / "masks").glob("*.png"))) == 20
     assert validate_document(json.loads((out / "bim.json").read_text())) == []
+
+
+def test_the_run_warns_of_walls_whose_top_and_openings_whose_edges_no_photo_showed(tmp_path):
+    """A walk that looks down at a blank room sees no wall's top: its heights are lower bounds (0.5-0.9 m
+    short on plain rooms), and a window whose top no view saw is as short as the photos' edge; the
+    modeller is told, in the lines the CLI, the service and Revit show."""
+    from image2bim.artifacts.openings import Openings, write_openings
+    from image2bim.artifacts.walls import Wall, write_walls
+    from image2bim.pipeline import run_warnings
+    from image2bim.workspace import Workspace
+
+    ws = Workspace(tmp_path / "ws").create()
+
+    def wall(i, height, height_from):
+        return Wall(f"w{i}", (0.0, float(i)), (4.0, float(i)), (0.0, 1.0), 0.0, height, 1.0, 0,
+                    (0.0, 1.0, 0.0, -float(i)), height_from=height_from)
+
+    write_walls(ws, [wall(0, 2.32, "wall_top"), wall(1, 2.70, "ceiling"), wall(2, 2.53, "wall_top")])
+    write_openings(ws, Openings("lift", [{"id": "win0", "edges_measured": 3}, {"id": "win1", "edges_measured": 4}],
+                                [{"id": "door0"}]))
+    assert run_warnings(ws) == (
+        "WARNING: no photo shows the top of 2 wall(s) (w0, w2): their heights, 2.32-2.53 m, are the highest the "
+        "photos show (photograph where the walls meet the ceiling or the roof, or give the heights in Revit)\n"
+        "WARNING: no photo shows 1 opening(s) whole (win0): the edges no photo shows are where the photos stop "
+        "(their sizes are lower bounds)\n")
+    write_walls(ws, [wall(1, 2.70, "ceiling")])
+    write_openings(ws, Openings("lift", [{"id": "win1", "edges_measured": 4}], []))
+    assert run_warnings(ws) == ""

@@ -167,6 +167,39 @@ def run_pipeline(images, out, masks=None, options: RunOptions | None = None,
     return _from_cloud_on(stage, ws, options, result, {"backend": backend, "backend_reason": reason}, progress)
 
 
+def run_warnings(ws) -> str:
+    """The run's warning lines, each ending in a newline (empty when there are none): the poses'
+    (``pose_warnings``) and what no photo showed whole (``extent_warnings``). The CLI prints them last,
+    the service puts them in a finished job's summary and Import from images shows them."""
+    return pose_warnings(ws) + extent_warnings(ws)
+
+
+def extent_warnings(ws) -> str:
+    """Lines naming the walls whose top no view saw and the openings with an edge no view measured:
+    their sizes are lower bounds (the highest wall the photos showed; the envelope of the views that
+    saw the opening cut). A walk that looks down at a blank room leaves its walls 0.5-0.9 m short
+    without a word otherwise."""
+    from .artifacts.openings import load_openings
+    from .artifacts.walls import load_walls
+
+    out = ""
+    if ws.walls_json.exists():
+        low = [w for w in load_walls(ws) if w.height_from == "wall_top"]
+        if low:
+            out += (f"WARNING: no photo shows the top of {len(low)} wall(s) ({', '.join(w.id for w in low[:4])}"
+                    f"{' ...' if len(low) > 4 else ''}): their heights, {min(w.height for w in low):.2f}-"
+                    f"{max(w.height for w in low):.2f} m, are the highest the photos show (photograph where the "
+                    "walls meet the ceiling or the roof, or give the heights in Revit)\n")
+    if ws.openings_json.exists():
+        found = load_openings(ws)
+        cut = [o for o in found.windows + found.doors if o.get("edges_measured", 4) < 4]
+        if cut:
+            out += (f"WARNING: no photo shows {len(cut)} opening(s) whole ({', '.join(o['id'] for o in cut[:4])}"
+                    f"{' ...' if len(cut) > 4 else ''}): the edges no photo shows are where the photos stop "
+                    "(their sizes are lower bounds)\n")
+    return out
+
+
 def pose_warnings(ws) -> str:
     """Lines naming the strongly matched photo pairs the model contradicts (``poses.consistency``),
     the frames left out because placing them did (``poses.mapping``), and the models of frames that

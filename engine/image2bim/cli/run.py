@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from ..pipeline import pose_warnings  # noqa: F401  (the run's last lines; also the service's job summary)
+from ..pipeline import pose_warnings, run_warnings  # noqa: F401  (the run's last lines; also the service's job summary)
 
 
 def register(sub) -> None:
@@ -165,7 +165,7 @@ def result_summary(result) -> str:
     images = (f"{src['registered_images']}/{src['image_count']} images registered" if src["image_count"]
               else "a point cloud alone")
     return (f"walls {len(doc['walls'])}, windows {len(doc['windows'])}, doors {len(doc['doors'])}; {images}; "
-            f"backend {result.backend}\n" + pose_warnings(result.workspace) + scale_lines(result.workspace)
+            f"backend {result.backend}\n" + run_warnings(result.workspace) + scale_lines(result.workspace)
             + f"\nbim.json: {result.bim_json}")
 
 

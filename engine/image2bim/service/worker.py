@@ -98,15 +98,16 @@ class JobProgress(Progress):
 
 def result_summary(bim_path, workspace=None) -> dict:
     """Counts and scale source of a finished job's bim.json (shown by ``GET /jobs/{id}``), and the
-    run's warnings (``pipeline.pose_warnings``: a part of the model that may be placed wrongly, frames
-    left out), one line each, which the CLI prints last and the add-in shows after the import."""
+    run's warnings (``pipeline.run_warnings``: a part of the model that may be placed wrongly, frames
+    left out, sizes no photo showed whole), one line each, which the CLI prints last and the add-in shows
+    after the import."""
     import json
 
-    from ..pipeline import pose_warnings
+    from ..pipeline import run_warnings
 
     doc = json.loads(Path(bim_path).read_text(encoding="utf-8"))
     source = doc.get("source", {})
-    warnings = [line for line in pose_warnings(workspace).splitlines() if line] if workspace is not None else []
+    warnings = [line for line in run_warnings(workspace).splitlines() if line] if workspace is not None else []
     return {"walls": len(doc["walls"]), "doors": len(doc["doors"]), "windows": len(doc["windows"]),
             "registered_images": source.get("registered_images"), "image_count": source.get("image_count"),
             "scale": source.get("scale"), "warnings": warnings}
