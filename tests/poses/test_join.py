@@ -57,8 +57,10 @@ def test_two_parts_of_a_model_join_back_into_it(small_room_sfm, tmp_path, second
     small = _part(whole, _names(whole, second), moved=True)
     assert _aligned_error(_centres(big), {n: c for n, c in _centres(whole).items() if n in _centres(big)}) < 1e-6
     image_dir = small_room_sfm.frames.frames[0].path.parent
+    # A run's cancel token, not cancelled: the join watches it between its rounds.
     joined, joins, set_aside = join_models(big, [small], ws.sfm / "database.db", image_dir,
-                                           mapping_options(options), options, str(tmp_path))
+                                           mapping_options(options), options, str(tmp_path),
+                                           token=pycolmap.CancellationToken())
     assert joined.num_reg_images() == 20 and not set_aside
     assert joins[0].images == 20 - 12 and joins[0].agreeing >= options.join_min_inliers
     assert _aligned_error(_centres(joined), _centres(whole)) < 0.01
@@ -138,3 +140,21 @@ def test_the_run_names_a_model_it_could_not_join(tmp_path):
     # The second pass placed them after all: nothing was left out, nothing to warn of.
     record_stage(ws, "poses", {}, [], 1.0, {"join_set_aside": aside, "unregistered": []})
     assert pose_warnings(ws) == ""
+
+
+@pytest.mark.slow
+def test_a_cancelled_run_stops_the_join(small_room_sfm, tmp_path):
+    import pycolmap
+
+    from image2bim.poses.join import join_models
+    from image2bim.poses.mapping import mapping_options
+
+    ws, options = small_room_sfm.ws, small_room_sfm.options
+    whole = pycolmap.Reconstruction(str(ws.sfm / "0"))
+    big = _part(whole, _names(whole, range(0, 12)))
+    small = _part(whole, _names(whole, range(9, 20)), moved=True)
+    token = pycolmap.CancellationToken()
+    token.cancel()
+    with pytest.raises(InterruptedError):
+        join_models(big, [small], ws.sfm / "database.db", small_room_sfm.frames.frames[0].path.parent,
+                    mapping_options(options), options, str(tmp_path), token=token)

@@ -236,7 +236,7 @@ def refine(rec, database, image_dir, pipeline, options, workdir: str, token=None
         rec = pycolmap.triangulate_points(rec, str(database), str(image_dir), out, clear_points=True,
                                           options=pipeline, cancellation_token=token)
         pycolmap.bundle_adjustment(rec, adjust, cancellation_token=token)
-        if token is not None and token.is_cancelled():
+        if token is not None and token.is_cancelled:
             raise InterruptedError("poses: cancelled while joining the models")
     return rec
 
