@@ -98,7 +98,8 @@ def scale_bench(out, kinds, seed: int = 31, images: int | None = None, variants=
             elif variant.startswith("noise-"):
                 level = float(variant.split("-", 1)[1])
                 masks = _noisy_masks(scene_dir, out / "scale" / kind / f"masks-{variant}", level, scene_seed)
-            if variant != "ids" and base.exists() and not run_dir.exists():
+            # The poses are reused only from an ids run that got them (a failed one is a row of its own).
+            if variant != "ids" and (base / "stages" / "poses.json").exists() and not run_dir.exists():
                 shutil.copytree(base, run_dir, ignore=shutil.ignore_patterns("*.tmp*", "masks", "stages"))
                 (run_dir / "stages").mkdir()
                 for name in ("frames", "poses"):  # the poses are reused; what reads the masks reruns
