@@ -280,6 +280,31 @@ def test_a_door_in_a_blank_wall_has_its_top_read_on_the_face_the_masks_floor_lin
     assert alignment.scale_factor * a == pytest.approx(1.0, abs=0.003)
 
 
+def test_a_door_top_below_where_the_masks_show_the_door_going_on_is_raised_there_with_the_gap_as_its_error():
+    """A blank-walled door seen from above: its points reach 1.6 of its 2.0 (rotated sfm frame, units),
+    no wall points over it, and no photo shows its top; the masks show its pixels running on out of the
+    photos up to 1.9. The top is at least 1.9, and as uncertain as the 0.3 it was raised by (a plain
+    room's cue was 7.8 % short saying 0.5 %)."""
+    from image2bim.options import OrientOptions
+    from image2bim.orient.door_masks import Edges
+    from image2bim.orient.doors import one_door
+
+    rng = np.random.default_rng(2)
+    door = np.column_stack([rng.uniform(0, 1, 400), np.zeros(400), np.linspace(0.0, 1.6, 400)])
+    floor = np.column_stack([rng.uniform(0, 1, 200), rng.uniform(-0.5, 0.5, 200), np.zeros(200)])
+    opts = OrientOptions()
+    alone = one_door(door, np.zeros((0, 3)), floor, 0.0, opts)
+    assert alone.top_from == "door points" and alone.height < 1.7 and alone.relative_uncertainty < 0.01
+    seen = Edges(None, None, None, None, None, None, "floor line", top_at_least=1.9)
+    m = one_door(door, np.zeros((0, 3)), floor, 0.0, opts, edges=seen)
+    assert m.height == pytest.approx(1.9, abs=1e-9)
+    assert m.relative_uncertainty * m.height >= 1.9 - alone.height
+    assert m.top_from == "door points, raised to where the masks show the door going on"
+    # Below the top read otherwise, the masks' run out of the photos says nothing more.
+    low = one_door(door, np.zeros((0, 3)), floor, 0.0, opts, edges=seen._replace(top_at_least=1.0))
+    assert low.height == pytest.approx(alone.height) and low.top_from == "door points"
+
+
 def test_door_edge_from_views_is_a_pixel_weighted_median_without_outliers():
     """Each view reads a door's top (sfm units) off its mask; a view errs as a whole, in pixels.
 

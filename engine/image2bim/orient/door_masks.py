@@ -25,16 +25,22 @@ from .doors import MAD_TO_SIGMA, MEDIAN_SE_FACTOR, DoorFrame
 class Edges(NamedTuple):
     """A door's edges read off the masks, rotated sfm frame (z up), sfm units."""
 
-    top: float
-    top_se: float
+    top: float | None
+    """None when too few views show the top edge (``top_at_least`` may still be known)."""
+    top_se: float | None
     """Standard error of ``top`` from the spread between views."""
     bottom: float | None
     bottom_se: float | None
-    top_pixel: float
+    top_pixel: float | None
     """Size of a pixel where the views read the top, sfm units (a mask's bias is counted in pixels)."""
     bottom_pixel: float | None
     face_from: str = "wall points"
     """What the face the top was read on came from (``_DoorLines.face_from``)."""
+    top_at_least: float | None = None
+    """Where the door pixels of the views that see them run on out of the image leave it (each view's
+    median over its lines, then the views' ``door_edge_rank``-th highest; None from fewer views): the
+    door's top is at least this. A walk that looks down sees few doors' tops, and their points may not
+    reach the top either."""
 
 
 MASK_CACHE_BYTES = 256 * 2 ** 20
@@ -192,8 +198,9 @@ class MaskViews:
 
 
 def _line_edges(mask: np.ndarray, uv: np.ndarray, inside: np.ndarray, lines: "_DoorLines", plane: float):
-    """One view's reads along one line: (top, bottom), each (height, 1 / pixel size) or None; None
-    when the line's middle is not on the door or neither end is an edge."""
+    """One view's reads along one line: (top, bottom, at_least), top and bottom each (height, 1 / pixel
+    size) or None, at_least the height where a face line's run of door pixels leaves the image (or
+    None); None when the line's middle is not on the door or none of the three is read."""
     zs, mid, step = lines.zs, lines.mid, lines.step
     label = np.zeros(len(zs), np.int16) - 1  # -1: outside the image
     label[inside] = mask[uv[inside, 1].astype(int), uv[inside, 0].astype(int)]
@@ -204,13 +211,16 @@ def _line_edges(mask: np.ndarray, uv: np.ndarray, inside: np.ndarray, lines: "_D
     up = np.nonzero(label[mid:] != DOOR)[0]
     # sfm units per pixel along the line here: a far view's edge is coarser.
     px = float(np.linalg.norm(uv[min(mid + 1, len(zs) - 1)] - uv[mid - 1])) / (2.0 * step)
-    top = bottom = None
-    if plane == lines.face and len(up) and label[mid + up[0]] >= 0:
-        top = (zs[mid + up[0]] - 0.5 * step, 1.0 / max(px, 1e-12))
+    top = bottom = at_least = None
+    if plane == lines.face:
+        if len(up) and label[mid + up[0]] >= 0:
+            top = (zs[mid + up[0]] - 0.5 * step, 1.0 / max(px, 1e-12))
+        else:  # the run leaves the image (or the line): the door reaches at least its last pixel
+            at_least = float(zs[mid + (up[0] if len(up) else len(zs) - mid) - 1])
     down = np.nonzero(label[:mid][::-1] != DOOR)[0]
     if plane == lines.leaf and len(down) and label[mid - 1 - down[0]] >= 0:
         bottom = (zs[mid - 1 - down[0]] + 0.5 * step, 1.0 / max(px, 1e-12))
-    return None if top is None and bottom is None else (top, bottom)
+    return None if top is None and bottom is None and at_least is None else (top, bottom, at_least)
 
 
 class _DoorLines(NamedTuple):
@@ -267,20 +277,27 @@ class _DoorLines(NamedTuple):
 
 def _edges(found: dict, views: list[View], options: OrientOptions, face_from: str = "wall points") -> "Edges | None":
     """``Edges`` from the reads of one door, in the order line by line, then view by view."""
-    tops, bottoms = {}, {}  # view name -> that view's edge heights along the lines
+    tops, bottoms, least = {}, {}, {}  # view name -> that view's edge heights along the lines
     for li, vi in sorted(found):
-        top, bottom = found[(li, vi)]
+        top, bottom, at_least = found[(li, vi)]
         if top is not None:
             tops.setdefault(views[vi].name, []).append(top)
         if bottom is not None:
             bottoms.setdefault(views[vi].name, []).append(bottom)
+        if at_least is not None:
+            least.setdefault(views[vi].name, []).append(at_least)
+    # Each view's median over its lines; the views' ``door_edge_rank``-th highest, so that one view's
+    # false blob touching the border cannot raise it.
+    per_view = sorted(float(np.median(v)) for v in least.values())
+    rank = max(options.door_edge_rank, 2)
+    reach = per_view[-rank] if len(per_view) >= rank else None
     top = robust_edge(tops, options)
     if top is None:
-        return None
+        return None if reach is None else Edges(None, None, None, None, None, None, face_from, reach)
     bottom = robust_edge(bottoms, options)
     if bottom is None:
-        return Edges(top[0], top[1], None, None, _pixel(tops), None, face_from)
-    return Edges(top[0], top[1], bottom[0], bottom[1], _pixel(tops), _pixel(bottoms), face_from)
+        return Edges(top[0], top[1], None, None, _pixel(tops), None, face_from, reach)
+    return Edges(top[0], top[1], bottom[0], bottom[1], _pixel(tops), _pixel(bottoms), face_from, reach)
 
 
 def _pixel(per_view: dict) -> float:

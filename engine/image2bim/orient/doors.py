@@ -110,7 +110,7 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
     read = masks.doors_edges(members, walls, options, floor_z) if masks is not None else [None] * len(members)
     for member, edges in zip(members, read):
         few = len(member) < options.door_min_points
-        if few and edges is None:  # too few points to measure it from them alone
+        if few and (edges is None or edges.top is None):  # too few points to measure it from them alone
             continue
         m = one_door(member, walls, floor, floor_z, options, edges)
         if m.height > 0:
@@ -184,7 +184,7 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
         top_var = p * (1.0 - p) * rough ** 2 / len(z)
         top_from = "door points"
     sys2 = 0.0  # squared systematic part, sfm units^2
-    if edges is not None:
+    if edges is not None and edges.top is not None:
         # Where the masks' top was read: on the face found from the wall points (said as "masks"), the
         # face from the masks' floor line, or the leaf (no face found: a door seen from below reads tall).
         read = {"floor line": "masks (on the face from the floor line)", "leaf": "masks (on the leaf)"}.get(
@@ -202,6 +202,13 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
             top, top_var = edges.top, edges.top_se ** 2 + gap ** 2
             sys2 += (options.door_mask_bias_px * edges.top_pixel) ** 2
             top_from = read
+    if edges is not None and edges.top_at_least is not None and edges.top_at_least > top:
+        # The masks show the door going on above this top and out of the photos: the top is at least
+        # there, and it is as uncertain as the gap (a blank-walled door seen from above: its points
+        # stopped 7.8 % short of its top, which no photo showed, and the cue said 0.5 %).
+        gap = edges.top_at_least - top
+        top, top_var = edges.top_at_least, top_var + gap ** 2
+        top_from += ", raised to where the masks show the door going on"
     var += top_var
 
     fd = np.linalg.norm(floor[:, :2] - centre, axis=1) if len(floor) else np.zeros(0)
