@@ -203,12 +203,18 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
             sys2 += (options.door_mask_bias_px * edges.top_pixel) ** 2
             top_from = read
     if edges is not None and edges.top_at_least is not None and edges.top_at_least > top:
-        # The masks show the door going on above this top and out of the photos: the top is at least
-        # there, and it is as uncertain as the gap (a blank-walled door seen from above: its points
-        # stopped 7.8 % short of its top, which no photo showed, and the cue said 0.5 %).
+        # The masks show the door going on above this top and out of the photos. A top from points alone
+        # is raised there, as uncertain as the gap (a blank-walled door seen from above: its points
+        # stopped 7.8 % short of its top, which no photo showed, and the cue said 0.5 %). A top the
+        # masks read contradicts it: one of the two reads is not this door's (a group seen through an
+        # open doorway), so the top stays and only its error takes in the gap.
         gap = edges.top_at_least - top
-        top, top_var = edges.top_at_least, top_var + gap ** 2
-        top_from += ", raised to where the masks show the door going on"
+        top_var += gap ** 2
+        if edges.top is None:
+            top = edges.top_at_least
+            top_from += ", raised to where the masks show the door going on"
+        else:
+            top_from += ", below where the masks show the door going on"
     var += top_var
 
     fd = np.linalg.norm(floor[:, :2] - centre, axis=1) if len(floor) else np.zeros(0)
