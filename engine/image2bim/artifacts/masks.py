@@ -58,3 +58,8 @@ def read_masks(ws: Workspace, wanted: Iterable[tuple[str, tuple[int, int] | None
                 if pending is not None:
                     pending.cancel()
                 raise
+
+
+def read_view_masks(ws: Workspace, views) -> Iterator[np.ndarray | None]:
+    """``read_masks`` of ``views`` (``geometry.camera.View``), each checked against its camera's size."""
+    return read_masks(ws, ((v.name, (v.intrinsics.width, v.intrinsics.height)) for v in views))

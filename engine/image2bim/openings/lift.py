@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..artifacts.alignment import load_world_cloud, load_world_views
-from ..artifacts.masks import read_masks
+from ..artifacts.masks import read_view_masks
 from ..errors import StageError
 from ..geometry.camera import Intrinsics, pixel_rays
 from ..geometry.robust import BIWEIGHT_C, MAD_TO_SIGMA, biweight_location
@@ -80,15 +80,14 @@ def _rectangles(ws, walls, views, options, progress) -> tuple[list[Rect], list[i
 
     Returns the rectangles, the indices of the views that have a mask, and per kind the count of
     components whose ray met no wall. A mask that is not single-channel, or not the camera's size,
-    is an InputError naming it (``artifacts.masks.read_mask``, through ``read_masks``).
+    is an InputError naming it (``artifacts.masks.read_mask``, through ``read_view_masks``).
     """
     import cv2
 
     rects: list[Rect] = []
     seen_views = []
     unhosted = {"window": 0, "door": 0}
-    wanted = ((view.name, (view.intrinsics.width, view.intrinsics.height)) for view in views)
-    for vi, (view, mask) in enumerate(zip(views, read_masks(ws, wanted))):
+    for vi, (view, mask) in enumerate(zip(views, read_view_masks(ws, views))):
         progress.update(vi, len(views), view.name)
         k = view.intrinsics
         if mask is None:

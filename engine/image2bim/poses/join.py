@@ -21,6 +21,7 @@ all of it, ``join_rounds`` times. Models are in pycolmap's own frame and units (
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -157,10 +158,14 @@ def similarity(big, shared: SharedPoints, options):
         if refit is None:
             break
         sim = refit
-    agree = reprojection_px(big, shared, sim) <= options.join_max_reproj_px
-    n = int(agree.sum())
-    enough = n >= options.join_min_inliers and n >= options.join_min_inlier_ratio * len(shared.big)
-    return (sim, n) if enough else (None, n)
+    n = int((reprojection_px(big, shared, sim) <= options.join_max_reproj_px).sum())
+    return (sim, n) if n >= agreeing_needed(len(shared.big), options) else (None, n)
+
+
+def agreeing_needed(shared: int, options) -> int:
+    """Shared points that must agree for a join: ``join_min_inliers``, and ``join_min_inlier_ratio`` of
+    the ``shared``."""
+    return max(options.join_min_inliers, int(math.ceil(options.join_min_inlier_ratio * shared)))
 
 
 def _data_lines(path: str) -> list[str]:
@@ -252,6 +257,7 @@ def join_models(best, others, database, image_dir, pipeline, options, workdir: s
     from .mapping import keep_first_pass
 
     joins, set_aside = [], []
+    contradicted = check(best) if check is not None else None  # of the model joined so far
     for k, other in enumerate(sorted(others, key=lambda r: (-r.num_reg_images(), -r.num_points3D()))):
         extra = len(set(other.reg_image_ids()) - set(best.reg_image_ids()))
         if extra == 0:
@@ -259,19 +265,19 @@ def join_models(best, others, database, image_dir, pipeline, options, workdir: s
         shared = shared_points(database, best, other)
         sim, agreeing = similarity(best, shared, options)
         if sim is None:
-            need = max(options.join_min_inliers, int(np.ceil(options.join_min_inlier_ratio * len(shared.big))))
             set_aside.append({"images": extra, "reason": f"{agreeing} of {len(shared.big)} shared points agree "
-                                                         f"(need {need})"})
+                                                         f"(need {agreeing_needed(len(shared.big), options)})"})
             continue
         moved = type(other)(other)
         moved.transform(sim)
         here = os.path.join(workdir, f"join-{k}")
         joined = refine(merged(best, moved, here), database, image_dir, pipeline, options, here, token)
-        introduced = keep_first_pass(check(best), check(joined)) if check is not None else None
+        after = check(joined) if check is not None else None
+        introduced = keep_first_pass(contradicted, after) if check is not None else None
         if introduced:
             set_aside.append({"images": extra, "reason": f"joined, it contradicts {len(introduced)} strongly "
                                                          "matched pair(s)"})
             continue
         joins.append(Join(joined.num_reg_images() - best.num_reg_images(), len(shared.big), agreeing))
-        best = joined
+        best, contradicted = joined, after
     return best, joins, set_aside

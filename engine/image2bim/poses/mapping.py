@@ -96,9 +96,9 @@ class MappingRun:
     second_pass_rejected: list | None = None
     """The strongly matched pairs a second pass contradicted (``poses.consistency``), when its model
     was set aside for the first pass's for that reason; else None."""
-    joined: list = ()
+    joined: tuple = ()
     """The other models of the first pass joined onto the kept one (``poses.join.Join``)."""
-    join_set_aside: list = ()
+    join_set_aside: tuple = ()
     """Those that could not be joined: ``{"images": n, "reason": ...}``."""
 
     @property
@@ -146,7 +146,7 @@ def incremental_map(ws, database, image_dir, frames, options, progress, token, c
                                                  image_dir, mapping_options(options), options, out, check, token)
             if token.is_cancelled:
                 raise Cancelled("cancelled during poses")
-        done = dict(joined=joins, join_set_aside=set_aside)
+        done = dict(joined=tuple(joins), join_set_aside=tuple(set_aside))
         placed = best.num_reg_images()
         if not options.second_pass or placed >= len(frames):
             return MappingRun(best, first, 0, time.perf_counter() - t0, **done)

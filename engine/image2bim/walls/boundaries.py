@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..artifacts.masks import read_masks
+from ..artifacts.masks import read_view_masks
 from ..geometry.camera import View, pixel_rays
 from ..geometry.contacts import LabelEdges, contact_pixels, runs
 from ..labels import BACKGROUND, CEILING, FLOOR, WALL
@@ -120,8 +120,7 @@ def view_pieces(ws, views: list[View], floor_z: float, options: WallOptions,
     """
     pieces, heads = [], {}
     kinds = {k: v for k, v in KINDS.items() if sky or k != "sky"}
-    wanted = ((view.name, (view.intrinsics.width, view.intrinsics.height)) for view in views)
-    for vi, (view, mask) in enumerate(zip(views, read_masks(ws, wanted))):
+    for vi, (view, mask) in enumerate(zip(views, read_view_masks(ws, views))):
         if mask is None:
             continue
         heads[vi] = {}
