@@ -5,7 +5,7 @@ from types import SimpleNamespace
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from image2bim.cli.run import pose_warnings
+from image2bim.pipeline import pose_warnings
 from image2bim.poses.consistency import contradicted_pairs, disagreement_deg, essential_rotations
 
 

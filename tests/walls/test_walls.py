@@ -140,9 +140,8 @@ def test_wall_off_square_is_found(tmp_path):
     _check_faces(res.walls, _true_in_estimate(sc, ws))
     # The plan axes follow the square walls. Which of the four quarter turns is x is not fixed (the
     # dominant wall direction is found modulo 90 degrees; here it lies near 45 degrees in the sfm
-    # frame, so a few hundredths of a degree of up decide), so the angles are read modulo 90.
-    angles = sorted(math.degrees(math.acos(abs((np.array(w.end) - w.start) @ [1, 0]) / w.length)) % 90.0
-                    for w in res.walls)
+    # frame, so a few hundredths of a degree of up decide), so each wall's angle off the nearer axis.
+    angles = [math.degrees(math.acos(abs((np.array(w.end) - w.start) @ [1, 0]) / w.length)) for w in res.walls]
     off = [min(a, 90.0 - a) for a in angles]
     assert sorted(off)[:3] == pytest.approx([0.0, 0.0, 0.0], abs=0.5)
     assert sorted(off)[3] == pytest.approx(15.0, abs=1.0)  # the leaning one, 75 degrees off the others

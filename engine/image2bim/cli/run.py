@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from ..pipeline import pose_warnings, run_warnings  # noqa: F401  (the run's last lines; also the service's job summary)
+from ..pipeline import run_warnings  # the run's last lines (the service's job summary has them too)
 
 
 def register(sub) -> None:

@@ -1,5 +1,6 @@
 """Robust estimates of one quantity from many noisy measurements of it.
 
+``weighted_median`` is the lower weighted median (door edges, mask-line offsets, the top storey).
 ``biweight_location`` is Tukey's biweight M-estimate: a weighted mean in which a measurement's
 weight falls smoothly from 1 at the centre to 0 at ``c`` scaled MADs. A median is a rank: when the
 measurements spread widely (an imperfect mask grows or shrinks a window by a few pixels in each
@@ -21,7 +22,9 @@ BIWEIGHT_C = 4.685
 
 def weighted_median(values, weights) -> float:
     """The lower weighted median of the 1-D ``values``: the smallest value at which the cumulative
-    weight, in value order, reaches half the total (one of the values, never between two)."""
+    weight, in value order, reaches half the total (one of the values, never between two). ``values``
+    must not be empty; with weights that sum to 0 it is the smallest value. With weights that are not
+    whole numbers, rounding in the running sum decides an exact even split either way."""
     x = np.asarray(values, dtype=float).ravel()
     w = np.asarray(weights, dtype=float).ravel()
     order = np.argsort(x)

@@ -75,9 +75,10 @@ class OrientOptions:
     up_iterations: int = 4
     """Rounds of the up estimate, each dropping the normals that disagree with the previous one."""
     up_min_normal_scatter_deg: float = 0.1
-    """Refining up, each family of normals (walls; floor and ceiling) is weighted by the inverse of its
-    scatter about the previous estimate, taken as at least this, degrees (a family that fits exactly
-    would otherwise take all the weight)."""
+    """Refining up, each normal counts by the inverse of its family's (walls; floor and ceiling) mean
+    squared scatter about the previous estimate, that scatter taken as at least this, degrees (a
+    family that fits exactly would otherwise take all the weight). A family's weight is thus its
+    count over its scatter."""
     degenerate_eigen_gap: float = 0.05
     """Walls alone fix up only when their normal spread's two smallest eigenvalues differ by this
     (unit normals); below it (all walls face one way) the cameras' upright axis picks up."""
@@ -192,7 +193,9 @@ class OrientOptions:
     """Wall points beside a door within this fraction of its rough height across the wall give the
     face the masks' top edge is read on."""
     door_face_min_points: int = 10
-    """Fewer such wall points: the top edge is read on the leaf's plane."""
+    """Fewer such wall points: the face is where the masks show the wall meeting the floor beside the
+    door (at least this many such contacts, ``door_masks.MaskViews.faces_from_floor_line``), else the
+    top edge is read on the leaf's plane."""
     door_mask_lines: int = 5
     """Vertical lines across a door's middle that are projected into every mask."""
     door_mask_line_inset: float = 0.2

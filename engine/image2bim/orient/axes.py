@@ -4,7 +4,8 @@ Walls are vertical, so their normals are horizontal; floors and ceilings are lev
 vertical. Each labelled point gets a local plane normal from its nearest neighbours (counted in
 points: no metric scale is needed); up is the direction most nearly perpendicular to the wall
 normals and parallel to the floor and ceiling normals (``estimate_up``: first from the floor and
-ceiling when there are enough, then both families, each weighted by its scatter), refined by
+ceiling when there are enough, then both families, each normal weighted by the inverse of its
+family's scatter), refined by
 dropping the normals that disagree with it; the cameras (mostly upright photos) settle the sign and a single facade's
 ambiguity. The plan axes follow the dominant wall direction; the origin is the plan middle of the
 walls at the floor's height.

@@ -105,15 +105,17 @@ class MaskViews:
         the run of door pixels through the door's middle ends at the door's top and bottom edges.
         The top is read on the wall face (the masks outline the opening there), the bottom on
         the leaf's plane (its points), where leaf meets floor. A run that reaches the image
-        border or the end of the line is not an edge. None when fewer than
-        ``door_mask_min_edges`` lines show the top edge.
+        border or the end of the line is not an edge; on the face, it says how high the door goes
+        at least (``Edges.top_at_least``). ``top`` is None when fewer than ``door_mask_min_edges``
+        lines show the top edge; None when, besides, fewer than two views show a lower bound.
         """
         return self.doors_edges([door], walls, options)[0]
 
     def doors_edges(self, doors: list[np.ndarray], walls: np.ndarray, options: OrientOptions,
                     floor_z: float | None = None) -> list["Edges | None"]:
         """``door_edges`` of each door, with the views outermost: each mask is read once for every
-        door and line (a 12 MP mask is 12 MB, too many to keep them all).
+        door and line (a 12 MP mask is 12 MB, too many to keep them all), and once more before that
+        for the doors whose face comes from the floor line.
 
         ``floor_z``: the floor's height (rotated sfm frame). A door with too few wall points beside it
         (a blank wall) has its face from where the masks show that wall meeting the floor beside it
@@ -123,7 +125,7 @@ class MaskViews:
             faces = self.faces_from_floor_line(setups, floor_z, options)
             setups = [s if f is None else _DoorLines.of(door, walls, options, face=f)
                       for door, s, f in zip(doors, setups, faces)]
-        found: list[dict] = [{} for _ in doors]  # per door: (line, view) -> (top, bottom) reads
+        found: list[dict] = [{} for _ in doors]  # per door: (line, view) -> (top, bottom, at_least) reads
         seen_by = {}  # per view index: (door, line, its pixels, which are inside) whose middle it sees
         for vi, v in enumerate(self.views):
             k = v.intrinsics

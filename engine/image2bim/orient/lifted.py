@@ -9,8 +9,8 @@ cloud: the same doors' heights came within 0.5 % there.
 
 ``lifted_door_cue`` takes the doors of ``openings.json`` (metres at the run's scale), turns their
 heights back into sfm units, and is ``door_height_m`` over their median, a door more than
-``door_outlier_ratio`` off it set aside (a door seen in part; ``doors.agreeing_doors``). Its error adds the doors' spread (a
-median's standard error, ``doors.MEDIAN_SE_FACTOR``), each door's own error (the views' spread at its
+``door_outlier_ratio`` off it set aside (a door seen in part; ``doors.agreeing_doors``). Its error
+adds the doors' spread (a median's standard error, ``doors.MEDIAN_SE_FACTOR``), each door's own error (the views' spread at its
 top and foot, ``edge_se_m``) and, since it does not average over doors, a mask edge's bias:
 ``door_mask_bias_px`` of a pixel's height on the wall at the top and at the foot (``pixel_m``, the
 median over the views that saw the door).
@@ -30,9 +30,9 @@ from .doors import MEDIAN_SE_FACTOR, agreeing_doors
 def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: float,
                     options: OrientOptions) -> ScaleCue | None:
     """``door_height_m`` over the median height of ``doors`` (``openings.json`` entries, metres at
-    ``metres_per_unit``), or None when no door has a height. The detail lists every door as the
-    orient stage's door cue does (``height_sfm``, ``height_m`` at this cue's scale, ``used``). A door
-    without ``pixel_m`` (the size of a pixel on its wall) is left out."""
+    ``metres_per_unit``), or None when no door has both a height and ``pixel_m`` (the size of a pixel on
+    its wall). The detail lists every such door as the orient stage's door cue does (``height_sfm``,
+    ``height_m`` at this cue's scale, ``used``); a door without ``pixel_m`` is left out of both."""
     # A door without its pixel size (an openings.json from before the lift wrote it) has no edge
     # error: a cue of error 0 would be taken as a given, exact scale.
     usable = [d for d in doors if d.get("height", 0) > 0 and (d.get("pixel_m") or 0) > 0]

@@ -85,7 +85,8 @@ class JobState(BaseModel):
     options: dict = Field(default_factory=dict, description="the options it runs with (JobOptions fields)")
     upload: bool = False
     files: list[str] = Field(default_factory=list, description="names servable at /jobs/{id}/files/NAME now")
-    summary: Optional[dict] = Field(None, description="counts from the result when done")
+    summary: Optional[dict] = Field(None, description="when done: the counts, the scale, the seconds and the "
+                                                      "run's warning lines")
     worker_pid: Optional[int] = Field(None, description="process id of the worker running the job")
 
 

@@ -41,9 +41,10 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
    because sparse points thin out at corners and the footprint must close:
    two ends of non-parallel walls whose lines meet ahead of both within ``corner_extend_m``
    (or behind by at most ``corner_snap_m``) both move to that intersection, nearest pairs
-   first, and an end whose line runs into such a corner goes on to it; an end left over moves onto
-   a wall it nearly touches (T-junction, ``corner_snap_m``); pieces of one face line at most
-   ``max_gap_m`` apart are joined; last, where two walls still cross, the one that overshoots is
+   first; an end farther off meets a wall's free end that lies on its line (``corner_on_line_m``),
+   by at most its own length; an end whose line runs into such a corner goes on to it; an end left
+   over moves onto a wall it nearly touches (T-junction, ``corner_snap_m``); pieces of one face line
+   at most ``max_gap_m`` apart are joined; last, where two walls still cross, the one that overshoots is
    trimmed, else the weaker dropped.
    What was dropped is listed in walls.json with the reason.
 

@@ -50,10 +50,11 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
     most ``corner_snap_m``), each within ``corner_extend_m``: sparse clouds leave corners without
     points over a metre or more (little texture, grazing views). Pairs are taken cheapest first
     (the summed moves); an extension may not cross another wall. An end left over moves onto a
-    non-parallel wall's line when that is within ``corner_snap_m`` of it and of that wall. Before
-    that, an end whose line runs into a closed corner within ``corner_extend_m`` goes on to it; and an
-    end farther from a corner than that goes on to it when the other wall's free end lies on its line
-    (within ``corner_on_line_m``), by at most its own length.
+    non-parallel wall's line when that is within ``corner_snap_m`` of it and of that wall. Between
+    the two, in this order: an end farther than ``corner_extend_m`` from a non-parallel wall's free end
+    that lies on its line (within ``corner_on_line_m``) goes on to that end, by at most its own length,
+    and the two meet there; then an end whose line runs into a corner already closed within
+    ``corner_extend_m`` goes on to it.
     """
     sin_min = math.sin(math.radians(options.snap_min_angle_deg))
     tol, reach = options.corner_snap_m, max(options.corner_extend_m, options.corner_snap_m)
@@ -104,16 +105,17 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
             t, off = float((q - p) @ d), abs(float((q - p)[0] * d[1] - (q - p)[1] * d[0]))
             if reach < t <= new[i].length and off <= options.corner_on_line_m:
                 ahead.append((t, j, b))
-        for t, j, b in sorted(ahead):
-            meet = p + t * d
-            if crosses(p, meet, new, {i, j}):
-                break
-            wj = replace_end(new[j], b, meet)
-            if wj.length >= options.min_wall_length_m:
-                new[i], new[j] = replace_end(new[i], a, meet), wj
-                done |= {(i, a), (j, b)}
-                corners.append(meet)
-            break
+        if not ahead:
+            continue
+        t, j, b = min(ahead)  # the nearest such end only
+        meet = p + t * d
+        if crosses(p, meet, new, {i, j}):
+            continue
+        wj = replace_end(new[j], b, meet)
+        if wj.length >= options.min_wall_length_m:
+            new[i], new[j] = replace_end(new[i], a, meet), wj
+            done |= {(i, a), (j, b)}
+            corners.append(meet)
     # An end whose line runs into a corner already closed there (a wall continuing past a partition's
     # end: its two pieces, each side of the partition, and the piece the points left short) goes on
     # to it, within the same reach: the corner took the partition's end for the other piece.
