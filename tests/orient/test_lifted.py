@@ -54,7 +54,9 @@ def test_a_door_without_its_pixel_size_is_left_out_rather_than_given_no_edge_err
     old = {"id": "door9", "height": 2.05}  # openings.json from before the lift wrote pixel_m
     cue = lifted_door_cue([old, _door(1, 2.07)], 0.5, 2.10, OrientOptions())
     assert [d["id"] for d in cue.detail["doors"]] == ["door1"]
+    # door1 alone: its edges' half-pixel bias, not the 0 door9 would have brought.
     assert cue.relative_uncertainty > 0
+    assert cue.relative_uncertainty == pytest.approx(math.sqrt(2) * 0.5 * 0.004 / 2.07, rel=1e-6)
     assert lifted_door_cue([old], 0.5, 2.10, OrientOptions()) is None
 
 

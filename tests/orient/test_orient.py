@@ -300,6 +300,13 @@ def test_a_door_top_below_where_the_masks_show_the_door_going_on_is_raised_there
     assert m.height == pytest.approx(1.9, abs=1e-9)
     assert m.relative_uncertainty * m.height >= 1.9 - alone.height
     assert m.top_from == "door points, raised to where the masks show the door going on"
+    # A top the masks read stays where they read it; only its error takes in the gap (the two reads
+    # contradict each other: one of them is not this door's, as a group seen through a doorway).
+    read = Edges(1.5, 0.01, None, None, 0.004, None, "wall points", top_at_least=1.9)
+    both = one_door(door, np.zeros((0, 3)), floor, 0.0, opts, edges=read)
+    assert both.height == pytest.approx(1.5, abs=0.05)
+    assert both.relative_uncertainty * both.height >= 0.4 - 0.05
+    assert both.top_from.endswith(", below where the masks show the door going on")
     # Below the top read otherwise, the masks' run out of the photos says nothing more.
     low = one_door(door, np.zeros((0, 3)), floor, 0.0, opts, edges=seen._replace(top_at_least=1.0))
     assert low.height == pytest.approx(alone.height) and low.top_from == "door points"
