@@ -414,3 +414,33 @@ def test_a_few_stray_wall_normals_do_not_tilt_up_off_many_floor_normals():
     walls = unit(np.column_stack([np.cos(heading), np.sin(heading), rng.normal(0.0, 0.01, 4000)]))
     tilted = unit(np.array([0.0, np.sin(0.05), np.cos(0.05)]) + rng.normal(0.0, 0.05, (60, 3)))
     assert _angle_deg(estimate_up(walls, tilted, None, OrientOptions()), up) < 0.5
+
+
+
+def test_plan_up_is_the_wall_direction_the_first_photo_faces_however_sfm_sets_its_frame(box, tmp_path):
+    """SfM's frame is its first pair's camera: another pair (photos added, another seed) turns it
+    about up. The plan must not turn with it, nor with the photos after the first."""
+    import dataclasses
+
+    from scipy.spatial.transform import Rotation
+
+    from image2bim.artifacts.cloud import write_cloud
+    from image2bim.atomic import write_json
+    from image2bim.geometry.camera import Pose, View, views_to_json
+
+    def plan_x(turn_deg, views, folder):
+        T = Rotation.from_rotvec(math.radians(turn_deg) * (box.Q @ [0, 0, 1.0])).as_matrix()
+        ws = Workspace(tmp_path / folder).create()
+        write_cloud(ws.cloud, dataclasses.replace(box.cloud, points=box.cloud.points @ T.T))
+        write_json(ws.poses_json, views_to_json([View(v.name, v.intrinsics, Pose(v.pose.R @ T.T, v.pose.t))
+                                                 for v in views]))
+        m = orient_and_scale(ws, OrientOptions(scale=1.0 / box.a)).alignment.world_from_sfm[:3, :3]
+        return m @ T, m @ T @ box.views[0].pose.R[2]  # world from the unturned sfm frame
+
+    first, forward = plan_x(0.0, box.views, "0")
+    fewer = box.views[:1] + box.views[1::2]
+    for turn, views in ((40.0, box.views), (50.0, box.views), (130.0, box.views), (0.0, fewer)):
+        m, _ = plan_x(turn, views, f"{turn}-{len(views)}")
+        assert _angle_deg(m[:, 0], first[:, 0]) < 0.5 and m[:, 0] @ first[:, 0] > 0
+    facing = math.degrees(math.atan2(forward[1], forward[0])) % 360.0
+    assert 67.5 < facing <= 157.5  # up the plan, or up to 67.5 degrees left of it into a corner

@@ -84,6 +84,17 @@ class OrientOptions:
     (unit normals); below it (all walls face one way) the cameras' upright axis picks up."""
     plan_axis_window_deg: float = 7.5
     """Wall normals within this of the folded (modulo 90) histogram peak refine the plan axes, degrees."""
+    plan_up_from_first_view: bool = True
+    """Which of the four quarter turns of the plan axes is taken (not in the paper): plan +y (up in
+    plan.png, the project's north in Revit) is the wall direction the first registered photo faces,
+    so the model does not turn when photos are added after it or SfM starts from another pair. Off,
+    or for a user's point cloud: the smallest turn from the sfm (or the file's own) frame."""
+    plan_up_corner_split_deg: float = 22.5
+    """A first photo turned up to this far to the right of square-on to a wall faces that wall; turned
+    further, it faces the next wall to its right, degrees. People aim square-on at a wall or into a
+    corner (45 degrees); the split sits halfway between, so neither aim is near it and a tenth of a
+    degree more or less cannot turn the model by a quarter (with the split at 45 degrees, a photo into a
+    corner turned it)."""
     floor_percentile: float = 0.5
     """Without floor points, and without the walls' foot in the masks, z = 0 is this percentile of
     the wall points' heights, percent."""

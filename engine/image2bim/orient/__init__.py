@@ -18,7 +18,10 @@ How the frame is found:
   up is then levelled on the plane the walls' feet stand on in the masks (``ground.py``), along the
   plan directions those feet span.
 * **Plan axes** follow the dominant wall direction: horizontal wall-normal angles folded modulo
-  90 degrees, the histogram's peak refined by a circular mean. Walls then run along x and y.
+  90 degrees, the histogram's peak refined by a circular mean. Walls then run along x and y. Of
+  the four quarter turns that leaves, plan +y is the wall direction the first registered photo
+  faces (``OrientOptions.plan_up_corner_split_deg`` splits a photo into a corner); a point cloud
+  the user brings keeps the smallest turn from its own axes.
 * **Origin:** z = 0 at the floor (median floor height; without floor points where the masks show
   the walls' foot, ``ground.py``; without that the lowest wall points), x = y = 0 at the middle of
   the walls' plan extent.
@@ -66,7 +69,8 @@ from ..options import OrientOptions
 from ..progress import Progress
 from ..stages import fingerprint, is_fresh, record_stage
 from ..workspace import Workspace
-from .axes import camera_up, dominant_wall_angle, estimate_up, local_normals, orient_up_sign, origin_of, rotation_to_z
+from .axes import (camera_up, estimate_up, first_view_heading, local_normals, orient_up_sign, origin_of, plan_yaw,
+                   rotation_to_z)
 from .ceiling import ceiling_cue
 from .cues import ScaleCue, fuse
 from .door_masks import MaskViews
@@ -134,7 +138,8 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     up = estimate_up(wall_n, flat_n, cameras_up, options)
     up = orient_up_sign(up, cameras_up, floor_pts, ceiling_pts, wall_pts)
 
-    rot = _frame(up, wall_n, options)
+    heading_views = views if from_photos else []
+    rot = _frame(up, wall_n, heading_views, options)
 
     progress.update(0.6, message="origin")
     pts_r = pts @ rot.T
@@ -150,7 +155,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
         else:  # level on the ground the walls stand on, then read their feet again
             levelled = tilt
             up = rot.T @ normal
-            rot = _frame(up, wall_n, options)
+            rot = _frame(up, wall_n, heading_views, options)
             pts_r = pts @ rot.T
             origin = origin_of(pts_r, cloud.labels, options)
             masks = masks.rotated(views, rot)
@@ -198,10 +203,11 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     return OrientResult(alignment, skipped=False, counts=counts)
 
 
-def _frame(up: np.ndarray, wall_n: np.ndarray, options: OrientOptions) -> np.ndarray:
-    """(3, 3) rotation from the sfm frame to one with ``up`` as +z and the walls along x and y."""
+def _frame(up: np.ndarray, wall_n: np.ndarray, views: list, options: OrientOptions) -> np.ndarray:
+    """(3, 3) rotation from the sfm frame to one with ``up`` as +z and the walls along x and y, plan +y
+    the wall direction the first of ``views`` faces (none given: the smallest turn)."""
     tilt = rotation_to_z(up)
-    yaw = dominant_wall_angle(wall_n @ tilt.T, options)
+    yaw = plan_yaw(wall_n @ tilt.T, first_view_heading(views, tilt), options)
     c, s = math.cos(-yaw), math.sin(-yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
 

@@ -141,6 +141,40 @@ def dominant_wall_angle(normals_up: np.ndarray, options: OrientOptions) -> float
     return float(mean / 4.0)
 
 
+def first_view_heading(views: list[View], rot: np.ndarray) -> np.ndarray | None:
+    """Unit (2,) plan direction the first view faces, in the frame ``rot`` (3, 3) takes the sfm frame
+    to (z up); None without views or for a view looking straight up or down with no image-up either.
+
+    The camera's forward direction levelled: for a camera pitched by b, forward is (cos b d, sin b)
+    and image-up (-sin b d, cos b), so d = up_z forward_xy - forward_z up_xy exactly; a photo taken
+    straight down (a drone's) faces where its image-up points."""
+    if not views:
+        return None
+    R = np.asarray(views[0].pose.R) @ rot.T  # cam_from_frame
+    forward, image_up = R[2], -R[1]
+    d = image_up[2] * forward[:2] - forward[2] * image_up[:2]
+    norm = float(np.linalg.norm(d))
+    return d / norm if norm > 1e-3 else None
+
+
+def plan_yaw(normals_up: np.ndarray, heading: np.ndarray | None, options: OrientOptions) -> float:
+    """Angle (radians) the plan axes are turned by from the frame ``normals_up`` are in (z up): the
+    dominant wall direction (``dominant_wall_angle``), plus the quarter turn that makes plan +y the
+    wall direction ``heading`` (unit (2,), the first photo's; ``first_view_heading``) faces, split
+    at ``options.plan_up_corner_split_deg``. Without a heading, the smallest turn (-45..45 degrees)."""
+    yaw = dominant_wall_angle(normals_up, options)
+    if heading is None or not options.plan_up_from_first_view:
+        return yaw
+    # After turning by -yaw - k 90 degrees the heading's angle is a - k 90; plan +y at 90 degrees
+    # takes headings from split to the right of it to 90 - split to its left.
+    a = math.degrees(math.atan2(heading[1], heading[0]) - yaw)
+    low = 90.0 - options.plan_up_corner_split_deg
+    k = math.floor((a - low) / 90.0)
+    if (a - low) - 90.0 * k <= 0.0:  # the window is open at its low end
+        k -= 1
+    return yaw + math.radians(90.0 * k)
+
+
 def origin_of(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -> np.ndarray:
     """(3,) origin in the rotated sfm frame: plan middle of the walls, z at the floor."""
     floor = pts_r[labels == FLOOR]
