@@ -66,3 +66,16 @@ def test_an_l_corner_left_open_beyond_the_reach_closes_when_the_other_end_is_on_
     short = wall("side", (0.0, 3.5), (0.0, 2.5))
     out = {w.id: w for w in close_corners([short, front], WallOptions())}
     assert np.allclose(out["side"].end, (0.0, 2.5))
+
+
+def test_walls_are_numbered_from_the_plans_bottom_counter_clockwise_whichever_way_a_hair_tips_them():
+    """A rectangle's side walls have their middles exactly level with the plan's middle: a
+    millimetre up or down must not renumber the walls (the count used to start at -x)."""
+    from image2bim.walls.tidy import ordered
+
+    for tip in (-0.001, 0.0, 0.001):
+        walls = [wall("left", (0, 4 + tip), (0, tip)), wall("top", (6, 4), (0, 4)),
+                 wall("bottom", (0, 0), (6, 0)), wall("right", (6, 0), (6, 4))]
+        out = ordered(walls)
+        assert [w.id for w in out] == ["w0", "w1", "w2", "w3"]
+        assert [w.start for w in out] == [(0.0, 0.0), (6.0, 0.0), (6.0, 4.0), (0.0, 4.0 + tip)]

@@ -216,12 +216,20 @@ def join_collinear(walls: list[Wall], options: WallOptions) -> list[Wall]:
         out = [w for k, w in enumerate(out) if k not in (i, j)] + [joined]
 
 
+ORDER_FROM_RAD = -0.75 * math.pi
+"""Where ``ordered`` starts counting: the plan's lower left (-x, -y) from the walls' middle. The plan
+axes run along the walls, so a rectangle's walls have their middles exactly at -x, -y, +x and +y
+from it: a start at one of those (-x, as it was) gave that wall id w0 or the last id by a hair,
+renumbering every wall between two runs of the same photos (the repeat bench's facade, seed 104)."""
+
+
 def ordered(walls: list[Wall]) -> list[Wall]:
-    """Counter-clockwise around the length-weighted middle, from -x; ids w0, w1, ..."""
+    """Counter-clockwise around the length-weighted middle, from the lower left (``ORDER_FROM_RAD``,
+    so w0 is the wall along the plan's bottom of a rectangle); ids w0, w1, ..."""
     mids = np.array([[(w.start[0] + w.end[0]) / 2, (w.start[1] + w.end[1]) / 2] for w in walls])
     lengths = np.array([w.length for w in walls])
     centre = (mids * lengths[:, None]).sum(axis=0) / lengths.sum()
-    ang = np.arctan2(mids[:, 1] - centre[1], mids[:, 0] - centre[0])
+    ang = np.mod(np.arctan2(mids[:, 1] - centre[1], mids[:, 0] - centre[0]) - ORDER_FROM_RAD, 2.0 * math.pi)
     order = sorted(range(len(walls)), key=lambda i: (round(float(ang[i]), 9), -lengths[i]))
     out = []
     for k, i in enumerate(order):
