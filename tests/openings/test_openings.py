@@ -358,3 +358,19 @@ def test_components_are_taken_in_the_raster_order_of_their_first_pixel_whatever_
         firsts.append([(int(stats[c, 1]), int(stats[c, 0])) for c in order])
     assert firsts[0] == [(5, 40), (7, 10), (20, 3), (20, 30)]
     assert firsts[1] == firsts[0] and firsts[2] == firsts[0]
+
+
+def test_openings_count_by_wall_then_in_rows_from_the_bottom_each_along_the_wall():
+    """Two storeys of windows in columns, and a door beside the lower ones: a millimetre along the
+    wall between the windows of a column must not renumber them (they counted along the wall first)."""
+    from image2bim.openings import reading_order
+
+    def op(name, host, u0, z0, z1):
+        return {"name": name, "host_wall_id": host, "u_range": [u0, u0 + 1.2], "z_range": [z0, z1]}
+
+    for hair in (-0.001, 0.001):
+        found = [op("up-right", "w0", 4.0, 4.1, 5.6), op("up-left", "w0", 1.0 + hair, 4.1, 5.6),
+                 op("down-right", "w0", 4.0, 0.9, 2.4), op("down-left", "w0", 1.0, 0.9, 2.4),
+                 op("door", "w0", 2.5, 0.0, 2.1), op("other wall", "w1", 0.5, 0.9, 2.4)]
+        names = [o["name"] for o in reading_order(found, ["w1", "w0"])]
+        assert names == ["other wall", "down-left", "door", "down-right", "up-left", "up-right"]

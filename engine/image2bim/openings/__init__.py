@@ -111,8 +111,7 @@ def extract_openings(ws: Workspace, options: OpeningOptions = OpeningOptions(),
         found, dropped = lift_openings(ws, walls, options, progress)
 
     by_kind = {"window": [], "door": []}
-    order = {w.id: i for i, w in enumerate(walls)}
-    for op in sorted(found, key=lambda o: (order[o["host_wall_id"]], o["u_range"][0], o["z_range"][0])):
+    for op in reading_order(found, [w.id for w in walls]):
         kind = op.pop("kind")
         op = {"id": f"{ID_PREFIX[kind]}{len(by_kind[kind])}", **op}
         by_kind[kind].append(op)
@@ -135,3 +134,25 @@ def _versions(method: str) -> dict:
 
 
 __all__ = ["OpeningsResult", "WallFace", "extract_openings"]
+
+
+def reading_order(found: list[dict], wall_ids: list[str]) -> list[dict]:
+    """Openings in the order their ids count: by host wall (``wall_ids``' order), then on each wall
+    in rows from the bottom, each row along the wall (``u_range`` from the wall's start).
+
+    A row is the openings whose middle height lies within half the row's first opening's height of
+    its middle (windows of one storey, a door beside them). Sorting along the wall first, as this
+    did, let a millimetre decide between the windows of one column, one above the other, and
+    renumbered a facade's windows between two seeds' runs (126 of 164, the repeat bench, seed 104)."""
+    order = {w: i for i, w in enumerate(wall_ids)}
+    out = []
+    for host in sorted({o["host_wall_id"] for o in found}, key=lambda h: order[h]):
+        rest = sorted((o for o in found if o["host_wall_id"] == host), key=lambda o: sum(o["z_range"]))
+        while rest:
+            first = rest[0]
+            mid, half = 0.5 * sum(first["z_range"]), 0.5 * (first["z_range"][1] - first["z_range"][0])
+            row = [o for o in rest if 0.5 * sum(o["z_range"]) - mid <= half]
+            out += sorted(row, key=lambda o: (o["u_range"][0], o["z_range"][0]))
+            rest = rest[len(row):]
+    return out
+
