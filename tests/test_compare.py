@@ -112,3 +112,17 @@ def test_a_wall_whose_free_end_moved_a_metre_is_the_same_wall_moved(doc):
     assert d.same_layout and d.wall_shift_m == pytest.approx(1.0)
     other["walls"][0]["start"], other["walls"][0]["end"] = [0.0, 0.5], [5.0, 0.5]  # another line
     assert compare_models(doc, other).unmatched["walls"] == 2
+
+
+def test_elements_matched_under_another_id_are_counted_as_renamed(doc):
+    assert compare_models(doc, copy.deepcopy(doc)).renamed == 0
+    other = copy.deepcopy(doc)
+    first, second = other["walls"][0]["id"], other["walls"][1]["id"]
+    other["walls"][0]["id"], other["walls"][1]["id"] = second, first  # two walls swap ids
+    for kind in ("windows", "doors"):
+        for o in other[kind]:
+            o["host_wall_id"] = {first: second, second: first}.get(o["host_wall_id"], o["host_wall_id"])
+    hosted = sum(o["host_wall_id"] in (first, second) for k in ("windows", "doors") for o in doc[k])
+    d = compare_models(doc, other)
+    assert d.renamed == 2 + hosted and d.same_layout and d.wall_shift_m == 0.0
+    assert d.to_dict()["renamed"] == d.renamed

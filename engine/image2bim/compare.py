@@ -12,7 +12,9 @@ moved:
   moved. The document's ``center`` lies ``depth / 2`` behind the face when a recess depth was
   measured and on the face when not, so comparing ``center`` itself would count a depth measured in
   one run and not in the other as a move of half the recess; the depth is compared on its own
-  (``depth_change_m``, and ``depth_flips``: matched openings with a depth in one document only).
+  (``depth_change_m``, and ``depth_flips``: matched openings with a depth in one document only);
+* ``renamed``: matched elements whose ids (or, for an opening, host wall ids) differ. A modeller
+  refers to walls by id (``--known-length w3=4.30``), and a rerun must not renumber them.
 
 Runs from another seed or thread count reconstruct the scene in a slightly different frame and
 scale (the poses and the door-height scale are estimates). ``aligned=True`` first fits ``b`` onto
@@ -55,6 +57,8 @@ class ModelDiff:
     """Largest change of recess depth among matched openings that have one in both (None: none has)."""
     depth_flips: int = 0
     """Matched openings whose depth was measured in one document and not in the other."""
+    renamed: int = 0
+    """Matched walls, windows and doors whose id (an opening's: or host wall id) differs between the two."""
 
     @property
     def same_layout(self) -> bool:
@@ -65,7 +69,7 @@ class ModelDiff:
                 "counts": {k: list(v) for k, v in self.counts.items()}, "unmatched": dict(self.unmatched),
                 "wall_shift_m": self.wall_shift_m, "opening_shift_m": self.opening_shift_m,
                 "scale_ratio": self.scale_ratio, "depth_change_m": self.depth_change_m,
-                "depth_flips": self.depth_flips}
+                "depth_flips": self.depth_flips, "renamed": self.renamed}
 
 
 def compare_models(a: dict, b: dict, aligned: bool = False) -> ModelDiff:
@@ -75,6 +79,7 @@ def compare_models(a: dict, b: dict, aligned: bool = False) -> ModelDiff:
         b, scale = _aligned(a, b)
     pairs, unmatched_walls, wall_shift = _match_walls(a["walls"], b["walls"])
     unmatched = {"walls": unmatched_walls}
+    renamed = sum(a["walls"][i]["id"] != b["walls"][j]["id"] for i, j, _ in pairs)
     opening_shift, depth_changes, flips = None, [], 0
     for kind in ("windows", "doors"):
         oa, ob = _on_faces(a[kind], a["walls"]), _on_faces(b[kind], b["walls"])
@@ -83,6 +88,7 @@ def compare_models(a: dict, b: dict, aligned: bool = False) -> ModelDiff:
         if shift is not None:
             opening_shift = shift if opening_shift is None else max(opening_shift, shift)
         for i, j, _ in matched:
+            renamed += any(a[kind][i].get(k) != b[kind][j].get(k) for k in ("id", "host_wall_id"))
             da, db = a[kind][i].get("depth"), b[kind][j].get("depth")
             if (da is None) != (db is None):
                 flips += 1
@@ -90,7 +96,7 @@ def compare_models(a: dict, b: dict, aligned: bool = False) -> ModelDiff:
                 depth_changes.append(abs(float(da) - float(db)))
     counts = {k: (len(a[k]), len(b[k])) for k in ("walls", "windows", "doors")}
     return ModelDiff(identical, counts, unmatched, wall_shift, opening_shift, scale,
-                     max(depth_changes) if depth_changes else None, flips)
+                     max(depth_changes) if depth_changes else None, flips, int(renamed))
 
 
 def _on_faces(openings: list, walls: list) -> list:

@@ -170,7 +170,7 @@ def format_repeatability(report: dict) -> str:
     w = max([12] + [len(e["name"]) + 1 for e in report["inputs"]])
     lines = [f"repeatability: {n} runs from scratch with the defaults, and one with {' '.join(report['varied_args'])}",
              "", f"{'input':<{w}}{'IoU':>7}{'identical':>10}{'walls':>10}{'openings':>12}{'shift cm':>9}"
-                 f"{'varied: layout':>15}{'shift cm':>9}{'aligned':>8}{'scale':>7}{'cross':>6}",
+                 f"{'varied':>10}{'shift cm':>9}{'aligned':>8}{'scale':>7}{'ids':>5}{'cross':>6}",
              "-" * (93 + w)]
     for e in report["inputs"]:
         failed = [r for r in e["runs"] if "error" in r]
@@ -184,12 +184,13 @@ def format_repeatability(report: dict) -> str:
         rep = e.get("repeat") or {}
         var, al = e.get("varied"), e.get("varied_aligned")
         if var is None:
-            tail = f"{'failed':>15}"
+            tail = f"{'failed':>10}"
         else:
             layout = "same" if var["same_layout"] else (
                 f"{var['counts']['walls'][1]}w {var['counts']['windows'][1] + var['counts']['doors'][1]}o")
-            tail = (f"{layout:>15}{_cm(_largest(var['wall_shift_m'], var['opening_shift_m'])):>9}"
-                    f"{_cm(_largest(al['wall_shift_m'], al['opening_shift_m'])):>8}{al['scale_ratio']:>7.4f}")
+            tail = (f"{layout:>10}{_cm(_largest(var['wall_shift_m'], var['opening_shift_m'])):>9}"
+                    f"{_cm(_largest(al['wall_shift_m'], al['opening_shift_m'])):>8}{al['scale_ratio']:>7.4f}"
+                    f"{al.get('renamed', 0) or 'same':>5}")
         shift = _largest(rep.get("wall_shift_m"), rep.get("opening_shift_m"))
         metrics = (e.get("metrics") or [None])[0]
         iou = "-" if not metrics or metrics.get("iou") is None else f"{metrics['iou']:.4f}"
@@ -206,5 +207,7 @@ def format_repeatability(report: dict) -> str:
               "face, between runs (the recess depth is compared on its own)",
               "varied: the run with another seed and thread count against the first; aligned: after a plan",
               "similarity (its scale beside it), since another seed reconstructs another frame and scale",
+              "ids: the varied run's walls, windows and doors that match the first's under another id (or",
+              "host wall id); same: none",
               "cross: the most pairs of walls crossing away from their ends in any run (a coherent plan: 0)"]
     return "\n".join(lines)
