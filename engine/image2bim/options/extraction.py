@@ -79,6 +79,16 @@ class OrientOptions:
     squared scatter about the previous estimate, that scatter taken as at least this, degrees (a
     family that fits exactly would otherwise take all the weight). A family's weight is thus its
     count over its scatter."""
+    up_from_planes: bool = True
+    """Refine up on whole planes, the floor's, the ceiling's and each wall's (``orient/up_planes.py``; not
+    in the paper): local normals leave it a few hundredths of a degree off, 2-3 cm across a facade."""
+    up_planes_min_points: int = 200
+    """A floor, ceiling or wall plane refining up needs this many points (a count: no scale yet)."""
+    up_planes_max_per_family: int = 8
+    """At most this many wall planes facing each plan axis refine up."""
+    up_planes_max_deg: float = 1.0
+    """A refinement that would turn up by more than this is not taken, degrees (the planes found are
+    then not the scene's walls and floor)."""
     degenerate_eigen_gap: float = 0.05
     """Walls alone fix up only when their normal spread's two smallest eigenvalues differ by this
     (unit normals); below it (all walls face one way) the cameras' upright axis picks up."""

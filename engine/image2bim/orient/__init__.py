@@ -14,8 +14,10 @@ How the frame is found:
   of ``mean(n n^T)_wall - mean(n n^T)_floor``), refined by dropping normals that disagree with it.
   When the walls alone leave up undetermined (one facade, no floor), and for the sign, the cameras
   decide: photos are mostly upright, so the cameras' image-up axes (-y in OpenCV's camera frame)
-  point roughly up. Without usable walls or floor, the cameras alone give up. Without floor points,
-  up is then levelled on the plane the walls' feet stand on in the masks (``ground.py``), along the
+  point roughly up. Without usable walls or floor, the cameras alone give up. Up is then refined
+  on whole planes (``up_planes.py``: the floor's, the ceiling's and each wall's fitted to all their
+  points, whose lever arm is the whole wall, where a local normal's is its few neighbours; the walls
+  alone where the ground slopes). Without floor points, up is then levelled on the plane the walls' feet stand on in the masks (``ground.py``), along the
   plan directions those feet span.
 * **Plan axes** follow the dominant wall direction: horizontal wall-normal angles folded modulo
   90 degrees, the histogram's peak refined by a circular mean. Walls then run along x and y. Of
@@ -43,7 +45,7 @@ How the frame is found:
 
 The later stages read the result through ``artifacts.alignment`` (``load_alignment``,
 ``load_world_cloud``, ``load_world_views``). The package: ``axes.py`` (up, plan axes, origin),
-``doors.py`` (the door-height scale from the points), ``lifted.py`` (from the doors lifted onto the
+``up_planes.py`` (up refined on whole planes), ``doors.py`` (the door-height scale from the points), ``lifted.py`` (from the doors lifted onto the
 walls), ``door_masks.py`` (door edges read off the
 label masks), ``ground.py`` (the walls' foot read off the masks).
 """
@@ -69,8 +71,9 @@ from ..options import OrientOptions
 from ..progress import Progress
 from ..stages import fingerprint, is_fresh, record_stage
 from ..workspace import Workspace
-from .axes import (camera_up, estimate_up, first_view_heading, local_normals, orient_up_sign, origin_of, plan_yaw,
-                   rotation_to_z)
+from .axes import (camera_up, estimate_up, first_view_heading, local_normals, local_planes, orient_up_sign, origin_of,
+                   plan_yaw, rotation_to_z)
+from .up_planes import refine_up
 from .ceiling import ceiling_cue
 from .cues import ScaleCue, fuse
 from .door_masks import MaskViews
@@ -126,7 +129,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     ceiling_pts = pts[cloud.labels == CEILING]
 
     progress.update(0.1, message="normals")
-    wall_n = local_normals(wall_pts, options, rng)
+    wall_at, wall_n = local_planes(wall_pts, options, rng)
     flat_n = np.concatenate([local_normals(floor_pts, options, rng),
                              local_normals(ceiling_pts, options, rng)])
     # A scan's stations are written as upright views in the file's own z (ingest.stations): that is
@@ -140,6 +143,12 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
 
     heading_views = views if from_photos else []
     rot = _frame(up, wall_n, heading_views, options)
+    up_planes = None
+    if options.up_from_planes:
+        refined, up_planes = refine_up(rot, wall_at, wall_n, [floor_pts, ceiling_pts], options)
+        if up_planes["refined_deg"] is not None:
+            up = refined
+            rot = _frame(up, wall_n, heading_views, options)
 
     progress.update(0.6, message="origin")
     pts_r = pts @ rot.T
@@ -196,6 +205,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
               "views": len(views), "doors": len(door_heights), "scale_method": method,
               "cues": [c.name for c in cues if c.used], "ground": _ground_counts(ground, lowest_walls, factor,
                                                                                len(floor_pts), options),
+              "up_planes": up_planes,
               "levelled_on_ground_deg": None if levelled is None else round(levelled, 5),
               "ground_tilt_not_levelled_deg": None if not_levelled is None else round(not_levelled, 5)}
     record_stage(ws, STAGE, stamp, [ws.alignment_json], time.perf_counter() - t0, counts)

@@ -27,11 +27,17 @@ STAGE = "orient"
 
 def local_normals(points: np.ndarray, options: OrientOptions, rng) -> np.ndarray:
     """(m, 3) unit normals of the flat neighbourhoods among (n, 3) points (sign arbitrary)."""
+    return local_planes(points, options, rng)[1]
+
+
+def local_planes(points: np.ndarray, options: OrientOptions, rng) -> tuple[np.ndarray, np.ndarray]:
+    """The points (m, 3) of a fixed-seed sample of (n, 3) points whose neighbourhood is flat, and
+    their unit normals (m, 3, sign arbitrary)."""
     from scipy.spatial import cKDTree
 
     k = options.normal_neighbors
     if len(points) <= k:
-        return np.zeros((0, 3))
+        return np.zeros((0, 3)), np.zeros((0, 3))
     sample = points
     if len(points) > options.max_normal_points:
         sample = points[rng.choice(len(points), options.max_normal_points, replace=False)]
@@ -43,7 +49,8 @@ def local_normals(points: np.ndarray, options: OrientOptions, rng) -> np.ndarray
     total = evals.sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         variation = np.where(total > 0, evals[:, 0] / total, 1.0)
-    return evecs[variation <= options.max_surface_variation, :, 0]
+    flat = variation <= options.max_surface_variation
+    return sample[flat], evecs[flat, :, 0]
 
 
 def camera_up(views: list[View]) -> np.ndarray | None:
