@@ -92,3 +92,17 @@ def test_the_walls_local_planes_are_the_points_they_were_fitted_at():
     index = {tuple(p): i for i, p in enumerate(walls)}
     true = normals[[index[tuple(p)] for p in at]]
     assert np.median(np.abs(np.sum(true * found, axis=1))) > 0.99
+
+
+def test_the_plan_axes_turn_onto_the_walls_planes():
+    from image2bim.orient.up_planes import refine_yaw
+
+    rng = np.random.default_rng(5)
+    walls, normals, _ = _building(rng)
+    off = Rotation.from_rotvec([0.0, 0.0, math.radians(0.2)]).as_matrix()  # local normals' axes, 0.2 deg off
+    rot, turn = refine_yaw(off, walls, normals, OrientOptions())
+    assert turn == pytest.approx(0.2, abs=0.005)
+    assert _deg(rot @ [1.0, 0, 0], [1.0, 0, 0]) < 0.005  # the walls run along x and y again
+    wide = Rotation.from_rotvec([0.0, 0.0, math.radians(5.0)]).as_matrix()
+    rot, turn = refine_yaw(wide, walls, normals, OrientOptions(plan_axis_window_deg=3.0))
+    assert turn is None and np.allclose(rot, wide)

@@ -82,6 +82,8 @@ class OrientOptions:
     up_from_planes: bool = True
     """Refine up on whole planes, the floor's, the ceiling's and each wall's (``orient/up_planes.py``; not
     in the paper): local normals leave it a few hundredths of a degree off, 2-3 cm across a facade."""
+    plan_axes_from_planes: bool = True
+    """Refine the plan axes on the walls' whole planes too (``orient/up_planes.py``; not in the paper)."""
     up_planes_min_points: int = 200
     """A floor, ceiling or wall plane refining up needs this many points (a count: no scale yet)."""
     up_planes_max_per_family: int = 8

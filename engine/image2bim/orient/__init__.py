@@ -73,7 +73,7 @@ from ..stages import fingerprint, is_fresh, record_stage
 from ..workspace import Workspace
 from .axes import (camera_up, estimate_up, first_view_heading, local_normals, local_planes, orient_up_sign, origin_of,
                    plan_yaw, rotation_to_z)
-from .up_planes import refine_up
+from .up_planes import refine_up, refine_yaw
 from .ceiling import ceiling_cue
 from .cues import ScaleCue, fuse
 from .door_masks import MaskViews
@@ -142,13 +142,13 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     up = orient_up_sign(up, cameras_up, floor_pts, ceiling_pts, wall_pts)
 
     heading_views = views if from_photos else []
-    rot = _frame(up, wall_n, heading_views, options)
+    rot = _frame(up, wall_at, wall_n, heading_views, options)
     up_planes = None
     if options.up_from_planes:
         refined, up_planes = refine_up(rot, wall_at, wall_n, [floor_pts, ceiling_pts], options)
         if up_planes["refined_deg"] is not None:
             up = refined
-            rot = _frame(up, wall_n, heading_views, options)
+            rot = _frame(up, wall_at, wall_n, heading_views, options)
 
     progress.update(0.6, message="origin")
     pts_r = pts @ rot.T
@@ -164,7 +164,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
         else:  # level on the ground the walls stand on, then read their feet again
             levelled = tilt
             up = rot.T @ normal
-            rot = _frame(up, wall_n, heading_views, options)
+            rot = _frame(up, wall_at, wall_n, heading_views, options)
             pts_r = pts @ rot.T
             origin = origin_of(pts_r, cloud.labels, options)
             masks = masks.rotated(views, rot)
@@ -213,13 +213,18 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     return OrientResult(alignment, skipped=False, counts=counts)
 
 
-def _frame(up: np.ndarray, wall_n: np.ndarray, views: list, options: OrientOptions) -> np.ndarray:
-    """(3, 3) rotation from the sfm frame to one with ``up`` as +z and the walls along x and y, plan +y
-    the wall direction the first of ``views`` faces (none given: the smallest turn)."""
+def _frame(up: np.ndarray, wall_at: np.ndarray, wall_n: np.ndarray, views: list,
+           options: OrientOptions) -> np.ndarray:
+    """(3, 3) rotation from the sfm frame to one with ``up`` as +z and the walls along x and y (their
+    local normals ``wall_n`` at ``wall_at``, then their planes), plan +y the wall direction the first
+    of ``views`` faces (none given: the smallest turn)."""
     tilt = rotation_to_z(up)
     yaw = plan_yaw(wall_n @ tilt.T, first_view_heading(views, tilt), options)
     c, s = math.cos(-yaw), math.sin(-yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
+    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
+    if options.plan_axes_from_planes:
+        rot, _ = refine_yaw(rot, wall_at, wall_n, options)
+    return rot
 
 
 def _ground_counts(ground, lowest_walls: float, factor: float, n_floor: int, options: OrientOptions) -> dict:

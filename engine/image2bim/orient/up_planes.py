@@ -1,4 +1,5 @@
-"""Up refined on whole planes: the floor's and the ceiling's, and each wall's (sfm frame, no scale).
+"""Up and the plan axes refined on whole planes: the floor's and the ceiling's, and each wall's
+(sfm frame, no scale).
 
 The first up (``axes.estimate_up``) averages local normals, each from ``normal_neighbors`` points:
 their scatter is degrees, so thousands of them still leave up a few hundredths of a degree off, and
@@ -17,7 +18,10 @@ In the frame ``rot`` (3, 3) takes the sfm frame to (z the first up, walls along 
   along the family's normal) says up is at right angles to its normal m: a m_x + b m_y = -m_z, with
   variance sigma^2 / (N var_height).
 
-They are solved by weighted least squares. When the floor and the walls disagree beyond their errors
+They are solved by weighted least squares. The plan axes are refined on the same wall planes
+(``refine_yaw``): each plane's normal, folded modulo 90 degrees, weighted by the inverse of the
+variance of its direction in plan, sigma^2 / (N var_along); local normals left the axes of two seeds'
+runs of that facade 0.03 degrees apart, 1.6 cm at its far end. When the floor and the walls disagree beyond their errors
 (a sloping ground outside), the walls alone decide, as levelling does (``ground.levelling``). A
 refinement farther than ``OrientOptions.up_planes_max_deg`` from the first up is not taken.
 """
@@ -178,3 +182,26 @@ def _disagrees(rows, rhs, weights, kinds, walls_only, options: OrientOptions) ->
     chi2 = float(np.sum(miss ** 2 * np.array([weights[i] for i in flat])))
     limit = 2.0 * float(gammaincinv(0.5 * len(flat), 1.0 - options.scale_outlier_alpha))
     return chi2 > limit and math.degrees(float(np.max(np.abs(miss)))) > options.level_max_deg
+
+
+def refine_yaw(rot: np.ndarray, wall_pts: np.ndarray, wall_normals: np.ndarray,
+               options: OrientOptions) -> tuple[np.ndarray, float | None]:
+    """``rot`` (3, 3; sfm frame to z up, walls along x and y) turned about z onto the wall planes'
+    directions (module docstring), and the turn, degrees (None: not turned: no wall plane, or a turn
+    wider than ``plan_axis_window_deg``, which would not be the same walls)."""
+    planes = [p for p in wall_planes(wall_pts @ rot.T, (wall_normals @ rot.T)[:, :2], options)
+              if abs(p.normal[2]) <= 0.2]
+    if not planes:
+        return rot, None
+    turns, weights = [], []
+    for p in planes:
+        folded = math.atan2(p.normal[1], p.normal[0]) % (0.5 * math.pi)
+        turns.append(folded - 0.5 * math.pi if folded > 0.25 * math.pi else folded)
+        along = float(p.spread[np.argmin(np.abs(p.axes[:, 2]))])
+        weights.append(p.count * along / p.sigma ** 2)
+    turn = float(np.average(turns, weights=weights))
+    if abs(math.degrees(turn)) > options.plan_axis_window_deg:
+        return rot, None
+    c, s = math.cos(-turn), math.sin(-turn)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ rot, round(math.degrees(turn), 5)
+
