@@ -306,3 +306,18 @@ def test_a_finished_jobs_summary_carries_the_runs_warnings(tmp_path):
                                                                       "inliers": 719, "off_deg": 82.2}]})
     (line,) = result_summary(bim, ws)["warnings"]
     assert line.startswith("WARNING: 1 frame(s) were left out (frame_0011): placing them contradicted 1 ")
+
+
+def test_a_stage_file_the_warnings_cannot_read_is_a_warning_not_a_failed_job(tmp_path):
+    from pathlib import Path
+
+    from image2bim.service.worker import result_summary
+    from image2bim.workspace import Workspace
+
+    bim = Path(__file__).resolve().parents[2] / "shared_schema" / "examples" / "valid_small_room.json"
+    ws = Workspace(tmp_path / "ws").create()
+    ws.walls_json.write_text("{not json", encoding="utf-8")
+    summary = result_summary(bim, ws)
+    assert summary["walls"] > 0
+    (line,) = summary["warnings"]
+    assert line.startswith("WARNING: the run's warnings could not be read (") and "walls.json" in line

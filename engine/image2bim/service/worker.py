@@ -105,9 +105,16 @@ def result_summary(bim_path, workspace=None) -> dict:
 
     from ..pipeline import run_warnings
 
+    from ..errors import Image2BimError
+
     doc = json.loads(Path(bim_path).read_text(encoding="utf-8"))
     source = doc.get("source", {})
-    warnings = [line for line in run_warnings(workspace).splitlines() if line] if workspace is not None else []
+    try:
+        warnings = [line for line in run_warnings(workspace).splitlines() if line] if workspace is not None else []
+    except (Image2BimError, OSError, ValueError) as exc:
+        # The bim.json is written and valid: a stage file the warnings read, changed since, must not
+        # fail a finished job; it is one more line for the modeller instead.
+        warnings = [f"WARNING: the run's warnings could not be read ({exc})"]
     return {"walls": len(doc["walls"]), "doors": len(doc["doors"]), "windows": len(doc["windows"]),
             "registered_images": source.get("registered_images"), "image_count": source.get("image_count"),
             "scale": source.get("scale"), "warnings": warnings}
