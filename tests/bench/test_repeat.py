@@ -18,6 +18,15 @@ def test_a_photo_set_is_images_masks_and_optional_run_arguments(tmp_path):
                          "--camera", "100,100,50,40", "--scale", "5")
 
 
+def test_a_malformed_photo_set_is_refused_before_any_scene_is_rendered(tmp_path):
+    from image2bim.bench.repeat import repeatability
+
+    (tmp_path / "set" / "images").mkdir(parents=True)
+    with pytest.raises(InputError, match=r"photo set needs masks/"):
+        repeatability(tmp_path / "out", scenes=("room",), photos=(tmp_path / "set",))
+    assert not (tmp_path / "out").exists()
+
+
 def test_the_first_artifact_that_differs_names_the_stage_where_runs_part(tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     for d in (a, b):

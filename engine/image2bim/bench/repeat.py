@@ -149,8 +149,8 @@ def _worst(diffs) -> dict | None:
 def repeatability(out, scenes=(), photos=(), repeats: int = 3, seed: int = 0, images: int | None = None) -> dict:
     """The repeatability report of every scene kind in ``scenes`` and photo set folder in ``photos``."""
     out = Path(out)
-    items = [scene_input(kind, out / kind / "scene", seed, images) for kind in scenes]
-    items += [photo_set(folder) for folder in photos]
+    sets = [photo_set(folder) for folder in photos]  # a malformed set is refused before any rendering
+    items = [scene_input(kind, out / kind / "scene", seed, images) for kind in scenes] + sets
     return {"repeats": repeats, "varied_args": list(VARIED),
             "inputs": [repeat_input(item, out / "repeat", repeats) for item in items]}
 
