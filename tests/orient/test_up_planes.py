@@ -55,7 +55,7 @@ def test_up_off_by_a_tenth_of_a_degree_comes_back_within_a_few_thousandths():
     rot = _frame_off_by(0.1)  # the frame the first up gives, in the true (here: sfm) frame
     up, used = refine_up(rot, walls, normals, [floor, np.zeros((0, 3))], OrientOptions())
     assert _deg(up, [0, 0, 1]) < 0.003
-    assert used["wall_planes"] == 4 and used["flat_constraints"] == 1
+    assert used["wall_planes"] == 4 and used["flat_planes"] == 1
     assert used["refined_deg"] == pytest.approx(0.1, abs=0.002)
 
 

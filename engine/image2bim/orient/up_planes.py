@@ -36,6 +36,11 @@ import numpy as np
 from ..options import OrientOptions
 
 
+FLAT_POINTS = 200_000
+"""At most about this many of a floor's or ceiling's points are fitted (evenly spaced in the file's
+order); their plane's tilt is then known far better than the SfM points' own bending."""
+
+
 @dataclass(frozen=True)
 class Plane:
     """A plane fitted to points: unit ``normal``, ``centre``, the residuals' robust ``sigma``, the
@@ -111,7 +116,8 @@ def refine_up(rot: np.ndarray, wall_pts: np.ndarray, wall_normals: np.ndarray, f
     for pts in flat_sets:
         if len(pts) < options.up_planes_min_points:
             continue
-        plane = robust_plane(_main_level(pts @ rot.T))
+        step = -(-len(pts) // FLAT_POINTS)  # a scan's millions of floor points: every step-th does
+        plane = robust_plane(_main_level(pts[::step] @ rot.T))
         if plane is None or abs(plane.normal[2]) < 0.9:
             continue
         n = plane.normal if plane.normal[2] > 0 else -plane.normal
@@ -135,7 +141,7 @@ def refine_up(rot: np.ndarray, wall_pts: np.ndarray, wall_normals: np.ndarray, f
             rhs.append(float(-m[2]))
             weights.append(1.0 / (plane.sigma ** 2 / (plane.count * height)))
             kinds.append("wall")
-    used = {"flat_constraints": kinds.count("flat") // 2, "wall_planes": kinds.count("wall")}
+    used = {"flat_planes": kinds.count("flat") // 2, "wall_planes": kinds.count("wall")}
     ab = _solve(rows, rhs, weights, kinds)
     if ab is None:
         return first, {**used, "refined_deg": None}
