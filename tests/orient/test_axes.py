@@ -81,3 +81,32 @@ def test_the_heading_is_read_in_the_frame_it_is_given():
     turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     view = _view([0, 0, 1.5], [1, 0, 1.5])
     assert first_view_heading([view], turn) == pytest.approx([0.0, 1.0], abs=1e-9)
+
+
+def test_a_blank_walled_room_takes_its_plan_axes_from_the_floors_outline():
+    """Too few wall normals to fold (a plain room's 25-57): the floor points' outline turns the plan,
+    so another seed's SfM frame, turned about up, gives the same plan (it fell back to SfM's own)."""
+    from image2bim.orient.axes import floor_outline_angle
+
+    rng = np.random.default_rng(0)
+    room = rng.uniform([-3.0, -2.0], [3.0, 2.0], (5000, 2))  # a 6 x 4 m floor seen all over
+    few = _walls_at(0.0, n=10)
+    for turn in (30.0, -12.0, 44.0):
+        a = math.radians(turn)
+        floor = room @ np.array([[math.cos(a), math.sin(a)], [-math.sin(a), math.cos(a)]])
+        assert math.degrees(floor_outline_angle(floor, OrientOptions())) == pytest.approx(turn, abs=0.3)
+        yaw = plan_yaw(few, _heading(turn + 90.0), OrientOptions(), floor)
+        assert _turned(turn + 90.0, yaw) == pytest.approx(90.0, abs=0.3)
+    assert floor_outline_angle(room[:10], OrientOptions()) is None
+
+
+def test_the_origin_is_the_floors_middle_where_the_walls_have_too_few_points():
+    from image2bim.labels import FLOOR, WALL
+    from image2bim.orient.axes import origin_of
+
+    rng = np.random.default_rng(1)
+    floor = np.column_stack([rng.uniform(-3, 3, 2000), rng.uniform(-2, 2, 2000), np.zeros(2000)]) + [10, 20, 0]
+    walls = np.array([[13.0, 18.0, 1.0]] * 20 + [[7.0, 22.0, 1.5]] * 5)  # a blank room's few, in two clumps
+    pts = np.concatenate([floor, walls])
+    labels = np.array([FLOOR] * len(floor) + [WALL] * len(walls))
+    assert origin_of(pts, labels, OrientOptions())[:2] == pytest.approx([10.0, 20.0], abs=0.05)

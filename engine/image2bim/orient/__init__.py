@@ -142,13 +142,13 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     up = orient_up_sign(up, cameras_up, floor_pts, ceiling_pts, wall_pts)
 
     heading_views = views if from_photos else []
-    rot = _frame(up, wall_at, wall_n, heading_views, options)
+    rot = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
     up_planes = None
     if options.up_from_planes:
         refined, up_planes = refine_up(rot, wall_at, wall_n, [floor_pts, ceiling_pts], options)
         if up_planes["refined_deg"] is not None:
             up = refined
-            rot = _frame(up, wall_at, wall_n, heading_views, options)
+            rot = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
 
     progress.update(0.6, message="origin")
     pts_r = pts @ rot.T
@@ -164,7 +164,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
         else:  # level on the ground the walls stand on, then read their feet again
             levelled = tilt
             up = rot.T @ normal
-            rot = _frame(up, wall_at, wall_n, heading_views, options)
+            rot = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
             pts_r = pts @ rot.T
             origin = origin_of(pts_r, cloud.labels, options)
             masks = masks.rotated(views, rot)
@@ -213,13 +213,14 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     return OrientResult(alignment, skipped=False, counts=counts)
 
 
-def _frame(up: np.ndarray, wall_at: np.ndarray, wall_n: np.ndarray, views: list,
+def _frame(up: np.ndarray, wall_at: np.ndarray, wall_n: np.ndarray, views: list, floor_pts: np.ndarray,
            options: OrientOptions) -> np.ndarray:
     """(3, 3) rotation from the sfm frame to one with ``up`` as +z and the walls along x and y (their
-    local normals ``wall_n`` at ``wall_at``, then their planes), plan +y the wall direction the first
-    of ``views`` faces (none given: the smallest turn)."""
+    local normals ``wall_n`` at ``wall_at``, then their planes; too few: the outline of ``floor_pts``),
+    plan +y the wall direction the first of ``views`` faces (none given: the smallest turn)."""
     tilt = rotation_to_z(up)
-    yaw = plan_yaw(wall_n @ tilt.T, first_view_heading(views, tilt), options)
+    floor_xy = (floor_pts @ tilt.T)[:, :2] if len(floor_pts) else None
+    yaw = plan_yaw(wall_n @ tilt.T, first_view_heading(views, tilt), options, floor_xy)
     c, s = math.cos(-yaw), math.sin(-yaw)
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
     if options.plan_axes_from_planes:

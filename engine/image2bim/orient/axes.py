@@ -130,13 +130,14 @@ def rotation_to_z(up: np.ndarray) -> np.ndarray:
     return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
-def dominant_wall_angle(normals_up: np.ndarray, options: OrientOptions) -> float:
-    """Angle (radians, -pi/4..pi/4) of the dominant wall normal direction modulo 90 degrees."""
+def dominant_wall_angle(normals_up: np.ndarray, options: OrientOptions) -> float | None:
+    """Angle (radians, -pi/4..pi/4) of the dominant wall normal direction modulo 90 degrees; None
+    with fewer than ``min_surface_points`` wall normals."""
     h = normals_up[:, :2]
     mag = np.linalg.norm(h, axis=1)
     keep = mag >= math.cos(math.radians(options.upright_tolerance_deg))
     if keep.sum() < options.min_surface_points:
-        return 0.0
+        return None
     folded = 4.0 * np.arctan2(h[keep, 1], h[keep, 0])  # period 90 degrees becomes 360
     bins = 180
     hist, edges = np.histogram(np.angle(np.exp(1j * folded)), bins=bins, range=(-math.pi, math.pi))
@@ -164,12 +165,47 @@ def first_view_heading(views: list[View], rot: np.ndarray) -> np.ndarray | None:
     return d / norm if norm > 1e-3 else None
 
 
-def plan_yaw(normals_up: np.ndarray, heading: np.ndarray | None, options: OrientOptions) -> float:
+def floor_outline_angle(floor_xy: np.ndarray, options: OrientOptions) -> float | None:
+    """Angle (radians, -pi/4..pi/4) of the floor points' outline (n, 2, plan of a z-up frame): the
+    side of the smallest box around them (rotating calipers over their convex hull), after dropping
+    the points whose 8th neighbour is over 3 times the median such distance away (strays through a
+    doorway, mislabelled points). None with fewer than ``min_surface_points`` points. A room's floor
+    runs up to its walls, so its outline lies along them, whatever frame SfM started from."""
+    from scipy.spatial import ConvexHull, QhullError, cKDTree
+
+    if len(floor_xy) < options.min_surface_points:
+        return None
+    pts = floor_xy[:: -(-len(floor_xy) // 20000)] - np.median(floor_xy, axis=0)
+    far = cKDTree(pts).query(pts, k=min(9, len(pts)))[0][:, -1]
+    pts = pts[far <= 3.0 * np.median(far)]
+    try:
+        hull = pts[ConvexHull(pts).vertices]
+    except (QhullError, ValueError):
+        return None
+    edges = np.roll(hull, -1, axis=0) - hull
+    angles = np.arctan2(edges[:, 1], edges[:, 0]) % (0.5 * math.pi)
+
+    def area(a: float) -> float:
+        c, s = math.cos(a), math.sin(a)
+        turned = hull @ np.array([[c, -s], [s, c]])
+        return float(np.prod(np.ptp(turned, axis=0)))
+
+    folded = float(min(angles, key=area))
+    return folded - 0.5 * math.pi if folded > 0.25 * math.pi else folded
+
+
+def plan_yaw(normals_up: np.ndarray, heading: np.ndarray | None, options: OrientOptions,
+             floor_xy: np.ndarray | None = None) -> float:
     """Angle (radians) the plan axes are turned by from the frame ``normals_up`` are in (z up): the
-    dominant wall direction (``dominant_wall_angle``), plus the quarter turn that makes plan +y the
-    wall direction ``heading`` (unit (2,), the first photo's; ``first_view_heading``) faces, split
-    at ``options.plan_up_corner_split_deg``. Without a heading, the smallest turn (-45..45 degrees)."""
+    dominant wall direction (``dominant_wall_angle``; too few wall normals, a blank-walled room: the
+    outline of the floor points ``floor_xy`` (n, 2), ``floor_outline_angle``; neither: 0), plus the
+    quarter turn that makes plan +y the wall direction ``heading`` (unit (2,), the first photo's;
+    ``first_view_heading``) faces, split at ``options.plan_up_corner_split_deg``. Without a heading,
+    the smallest turn (-45..45 degrees)."""
     yaw = dominant_wall_angle(normals_up, options)
+    if yaw is None and floor_xy is not None:
+        yaw = floor_outline_angle(floor_xy, options)
+    yaw = 0.0 if yaw is None else yaw
     if heading is None or not options.plan_up_from_first_view:
         return yaw
     # After turning by -yaw - k 90 degrees the heading's angle is a - k 90; plan +y at 90 degrees
@@ -183,10 +219,12 @@ def plan_yaw(normals_up: np.ndarray, heading: np.ndarray | None, options: Orient
 
 
 def origin_of(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -> np.ndarray:
-    """(3,) origin in the rotated sfm frame: plan middle of the walls, z at the floor."""
+    """(3,) origin in the rotated sfm frame: plan middle of the walls (too few wall points, a
+    blank-walled room's: of the floor; neither: of every point), z at the floor."""
     floor = pts_r[labels == FLOOR]
     walls = pts_r[labels == WALL]
-    plan = walls if len(walls) else pts_r
+    # The 1st and 99th percentiles of a plain room's 47 wall points moved 3.7 cm between two seeds.
+    plan = next((p for p in (walls, floor) if len(p) >= options.min_surface_points), pts_r)
     lo, hi = np.percentile(plan[:, :2], [1.0, 99.0], axis=0)
     if len(floor) >= options.min_surface_points:
         z0 = float(np.median(floor[:, 2]))
