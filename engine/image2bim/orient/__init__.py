@@ -71,8 +71,9 @@ from ..options import OrientOptions
 from ..progress import Progress
 from ..stages import fingerprint, is_fresh, record_stage
 from ..workspace import Workspace
-from .axes import (camera_up, estimate_up, first_view_heading, local_normals, local_planes, orient_up_sign, origin_of,
+from .axes import (camera_up, dominant_wall_angle, estimate_up, first_view_heading, local_normals, local_planes, orient_up_sign, origin_of,
                    plan_yaw, rotation_to_z)
+from .floor_lines import floor_lines
 from .up_planes import refine_up, refine_yaw
 from .ceiling import ceiling_cue
 from .cues import ScaleCue, fuse
@@ -142,18 +143,21 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     up = orient_up_sign(up, cameras_up, floor_pts, ceiling_pts, wall_pts)
 
     heading_views = views if from_photos else []
-    rot = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
+    masks = MaskViews(ws, views, np.eye(3)) if views and ws.masks.is_dir() else None
+    rot, _ = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
     up_planes = None
     if options.up_from_planes:
         refined, up_planes = refine_up(rot, wall_at, wall_n, [floor_pts, ceiling_pts], options)
         if up_planes["refined_deg"] is not None:
             up = refined
-            rot = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
+    # Once up is final: only then may a blank-walled room read its foot lines off the masks (each
+    # mask decoded once more).
+    rot, feet = _frame(up, wall_at, wall_n, heading_views, floor_pts, options, masks)
 
     progress.update(0.6, message="origin")
     pts_r = pts @ rot.T
-    origin = origin_of(pts_r, cloud.labels, options)
-    masks = MaskViews(ws, views, rot) if views and ws.masks.is_dir() else None
+    origin = origin_of(pts_r, cloud.labels, options, feet)
+    masks = masks.rotated(views, rot) if masks is not None else None
     ground, levelled, not_levelled = None, None, None
     if options.ground_from_masks and masks is not None and len(floor_pts) < options.min_surface_points:
         progress.update(0.65, message="ground")
@@ -164,7 +168,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
         else:  # level on the ground the walls stand on, then read their feet again
             levelled = tilt
             up = rot.T @ normal
-            rot = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
+            rot, _ = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
             pts_r = pts @ rot.T
             origin = origin_of(pts_r, cloud.labels, options)
             masks = masks.rotated(views, rot)
@@ -214,18 +218,25 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
 
 
 def _frame(up: np.ndarray, wall_at: np.ndarray, wall_n: np.ndarray, views: list, floor_pts: np.ndarray,
-           options: OrientOptions) -> np.ndarray:
+           options: OrientOptions, masks: MaskViews | None = None) -> tuple[np.ndarray, np.ndarray | None]:
     """(3, 3) rotation from the sfm frame to one with ``up`` as +z and the walls along x and y (their
-    local normals ``wall_n`` at ``wall_at``, then their planes; too few: the outline of ``floor_pts``),
-    plan +y the wall direction the first of ``views`` faces (none given: the smallest turn)."""
+    local normals ``wall_n`` at ``wall_at``, then their planes; too few: the walls' foot lines in
+    ``masks``, else the outline of ``floor_pts``), plan +y the wall direction the first of ``views``
+    faces (none given: the smallest turn); and the feet read off the masks, in the frame it turns to
+    (None when not read)."""
     tilt = rotation_to_z(up)
+    lines = None
+    if masks is not None and len(floor_pts) >= options.min_surface_points and \
+            dominant_wall_angle(wall_n @ tilt.T, options) is None:
+        lines = floor_lines(masks.rotated(views, tilt), float(np.median(floor_pts @ up)), options)
     floor_xy = (floor_pts @ tilt.T)[:, :2] if len(floor_pts) else None
-    yaw = plan_yaw(wall_n @ tilt.T, first_view_heading(views, tilt), options, floor_xy)
+    yaw = plan_yaw(wall_n @ tilt.T, first_view_heading(views, tilt), options, floor_xy,
+                   lines[0] if lines else None)
     c, s = math.cos(-yaw), math.sin(-yaw)
     rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
     if options.plan_axes_from_planes:
         rot, _ = refine_yaw(rot, wall_at, wall_n, options)
-    return rot
+    return rot, (None if lines is None else lines[1] @ tilt @ rot.T)
 
 
 def _ground_counts(ground, lowest_walls: float, factor: float, n_floor: int, options: OrientOptions) -> dict:

@@ -138,14 +138,26 @@ def dominant_wall_angle(normals_up: np.ndarray, options: OrientOptions) -> float
     keep = mag >= math.cos(math.radians(options.upright_tolerance_deg))
     if keep.sum() < options.min_surface_points:
         return None
-    folded = 4.0 * np.arctan2(h[keep, 1], h[keep, 0])  # period 90 degrees becomes 360
+    return folded_peak_angle(np.arctan2(h[keep, 1], h[keep, 0]), options)
+
+
+def folded_peak_angle(angles: np.ndarray, options: OrientOptions, weights: np.ndarray | None = None) -> float:
+    """The dominant direction (radians, -pi/4..pi/4) of plan angles (radians) modulo 90 degrees: the
+    peak of their folded histogram (180 bins, smoothed 1-2-3-2-1), refined by the circular mean of
+    those within ``plan_axis_window_deg`` of it; each angle counts by its ``weights`` (None: alike)."""
+    folded = 4.0 * np.asarray(angles, float)  # period 90 degrees becomes 360
     bins = 180
-    hist, edges = np.histogram(np.angle(np.exp(1j * folded)), bins=bins, range=(-math.pi, math.pi))
+    hist, edges = np.histogram(np.angle(np.exp(1j * folded)), bins=bins, range=(-math.pi, math.pi), weights=weights)
     kernel = np.array([1.0, 2.0, 3.0, 2.0, 1.0])
     smooth = sum(w * np.roll(hist, s) for w, s in zip(kernel, range(-2, 3)))
     peak = 0.5 * (edges[np.argmax(smooth)] + edges[np.argmax(smooth) + 1])
     near = np.abs(np.angle(np.exp(1j * (folded - peak)))) <= math.radians(4.0 * options.plan_axis_window_deg)
-    mean = np.angle(np.exp(1j * folded[near]).mean()) if near.any() else peak
+    if not near.any():
+        return float(peak / 4.0)
+    if weights is None:
+        mean = np.angle(np.exp(1j * folded[near]).mean())
+    else:
+        mean = np.angle((np.asarray(weights, float)[near] * np.exp(1j * folded[near])).sum())
     return float(mean / 4.0)
 
 
@@ -195,14 +207,17 @@ def floor_outline_angle(floor_xy: np.ndarray, options: OrientOptions) -> float |
 
 
 def plan_yaw(normals_up: np.ndarray, heading: np.ndarray | None, options: OrientOptions,
-             floor_xy: np.ndarray | None = None) -> float:
+             floor_xy: np.ndarray | None = None, lines_yaw: float | None = None) -> float:
     """Angle (radians) the plan axes are turned by from the frame ``normals_up`` are in (z up): the
     dominant wall direction (``dominant_wall_angle``; too few wall normals, a blank-walled room: the
-    outline of the floor points ``floor_xy`` (n, 2), ``floor_outline_angle``; neither: 0), plus the
+    walls' foot lines in the masks, ``lines_yaw`` (``floor_lines.floor_line_angle``), else the
+    outline of the floor points ``floor_xy`` (n, 2), ``floor_outline_angle``; none: 0), plus the
     quarter turn that makes plan +y the wall direction ``heading`` (unit (2,), the first photo's;
     ``first_view_heading``) faces, split at ``options.plan_up_corner_split_deg``. Without a heading,
     the smallest turn (-45..45 degrees)."""
     yaw = dominant_wall_angle(normals_up, options)
+    if yaw is None:
+        yaw = lines_yaw
     if yaw is None and floor_xy is not None:
         yaw = floor_outline_angle(floor_xy, options)
     yaw = 0.0 if yaw is None else yaw
@@ -218,13 +233,18 @@ def plan_yaw(normals_up: np.ndarray, heading: np.ndarray | None, options: Orient
     return yaw + math.radians(90.0 * k)
 
 
-def origin_of(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions) -> np.ndarray:
-    """(3,) origin in the rotated sfm frame: plan middle of the walls (too few wall points, a
-    blank-walled room's: of the floor; neither: of every point), z at the floor."""
+def origin_of(pts_r: np.ndarray, labels: np.ndarray, options: OrientOptions,
+              feet_r: np.ndarray | None = None) -> np.ndarray:
+    """(3,) origin in the rotated sfm frame: plan middle of the walls' feet read off the masks,
+    ``feet_r`` (given for a blank-walled room, ``floor_lines``), else of the wall points, else of the
+    floor (too few wall points), else of every point; z at the floor."""
     floor = pts_r[labels == FLOOR]
     walls = pts_r[labels == WALL]
-    # The 1st and 99th percentiles of a plain room's 47 wall points moved 3.7 cm between two seeds.
-    plan = next((p for p in (walls, floor) if len(p) >= options.min_surface_points), pts_r)
+    # The 1st and 99th percentiles of a plain room's 47-60 wall points moved 3.7-8 cm between two
+    # seeds' runs, its floor points' too (only where the photos saw the floor); the feet run along
+    # every wall.
+    feet = feet_r if feet_r is not None else np.zeros((0, 3))
+    plan = next((p for p in (feet, walls, floor) if len(p) >= options.min_surface_points), pts_r)
     lo, hi = np.percentile(plan[:, :2], [1.0, 99.0], axis=0)
     if len(floor) >= options.min_surface_points:
         z0 = float(np.median(floor[:, 2]))
