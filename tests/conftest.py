@@ -18,6 +18,15 @@ def small_room(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def plain_room(tmp_path_factory):
+    """A plain room rendered by ``image2bim.synth`` (16 frames, 320 x 240): blank walls, true poses and
+    masks; the walls' boundaries and the orient stage's foot lines read it."""
+    from image2bim.synth import render_scene
+
+    return render_scene("plain-room", tmp_path_factory.mktemp("plain_room"), seed=7, images=16, size=(320, 240))
+
+
+@pytest.fixture(scope="session")
 def small_room_sfm(small_room, tmp_path_factory):
     """A workspace where stages frames and poses ran on ``small_room`` (known intrinsics). Do not modify:
     copy it (``shutil.copytree(ws.root, ...)``) to change anything."""

@@ -14,14 +14,6 @@ from image2bim.orient.floor_lines import floor_lines
 from image2bim.workspace import Workspace
 
 
-@pytest.fixture(scope="module")
-def plain_room(tmp_path_factory):
-    """A plain room rendered by ``image2bim.synth`` (16 frames, 320 x 240): blank walls, true poses."""
-    from image2bim.synth import render_scene
-
-    return render_scene("plain-room", tmp_path_factory.mktemp("plain_room"), seed=7, images=16, size=(320, 240))
-
-
 def test_the_walls_foot_lines_give_the_plan_axes_and_the_rooms_middle_in_any_frame(plain_room, tmp_path):
     gt = json.loads((plain_room.out_dir / "gt_bim.json").read_text())
     ws = Workspace(tmp_path).create()

@@ -241,14 +241,6 @@ def test_a_blank_room_with_points_on_one_wall_finds_the_walls_square_to_it(tmp_p
     assert err.max() < 0.01, err
 
 
-@pytest.fixture(scope="module")
-def plain_room(tmp_path_factory):
-    """A plain room rendered by ``image2bim.synth`` (16 frames, 320 x 240), its true poses and masks."""
-    from image2bim.synth import render_scene
-
-    return render_scene("plain-room", tmp_path_factory.mktemp("plain_room"), seed=7, images=16, size=(320, 240))
-
-
 def test_rendered_plain_room_every_wall_from_the_masks(plain_room, tmp_path):
     gt = json.loads((plain_room.out_dir / "gt_bim.json").read_text())
     ws = Workspace(tmp_path).create()
