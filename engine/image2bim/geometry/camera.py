@@ -128,3 +128,14 @@ def views_to_json(views: list[View], frame: str = "sfm") -> dict:
 def views_from_json(doc: dict) -> list[View]:
     return [View(d["name"], Intrinsics.from_dict(d["intrinsics"]), Pose.from_dict(d["cam_from_world"]))
             for d in doc["views"]]
+
+
+def level_hits(K: Intrinsics, pose: Pose, pixels: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """Where the rays through pixel positions (n, 2) meet the level plane at height ``z`` (world
+    frame): plan points (n, 2) and the distance along each unit ray (n,); a ray that meets it behind
+    the camera has t <= 0, one parallel to it a non-finite t (its point is then not a point)."""
+    o, d = pixel_rays(K, pose, pixels)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (z - o[:, 2]) / d[:, 2]
+        return o[:, :2] + t[:, None] * d[:, :2], t
+

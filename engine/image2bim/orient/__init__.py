@@ -17,16 +17,20 @@ How the frame is found:
   point roughly up. Without usable walls or floor, the cameras alone give up. Up is then refined
   on whole planes (``up_planes.py``: the floor's, the ceiling's and each wall's fitted to all their
   points, whose lever arm is the whole wall, where a local normal's is its few neighbours; the walls
-  alone where the ground slopes). Without floor points, up is then levelled on the plane the walls' feet stand on in the masks (``ground.py``), along the
-  plan directions those feet span.
+  alone where the ground slopes). Without floor points, up is then levelled on the plane the walls'
+  feet stand on in the masks (``ground.py``), along the plan directions those feet span.
 * **Plan axes** follow the dominant wall direction: horizontal wall-normal angles folded modulo
-  90 degrees, the histogram's peak refined by a circular mean. Walls then run along x and y. Of
+  90 degrees, the histogram's peak refined by a circular mean, then by the walls' whole planes
+  (``up_planes.refine_yaw``); a room with too few wall normals (blank walls) takes them from where
+  its walls meet the floor in the masks (``floor_lines.py``), else from the floor points' outline.
+  Walls then run along x and y. Of
   the four quarter turns that leaves, plan +y is the wall direction the first registered photo
   faces (``OrientOptions.plan_up_corner_split_deg`` splits a photo into a corner); a point cloud
   the user brings keeps the smallest turn from its own axes.
 * **Origin:** z = 0 at the floor (median floor height; without floor points where the masks show
   the walls' foot, ``ground.py``; without that the lowest wall points), x = y = 0 at the middle of
-  the walls' plan extent.
+  the walls' plan extent (a blank-walled room: of its walls' feet in the masks; too few wall points:
+  of the floor's).
 * **Scale:** ``options.scale`` ("given", exact); else ``options.door_height_m`` ("door_height":
   the door points are grouped in plan; each door reaches from the floor in front of it to its
   top edge, read off the label masks (vertical lines on the door's wall face projected into
@@ -45,9 +49,10 @@ How the frame is found:
 
 The later stages read the result through ``artifacts.alignment`` (``load_alignment``,
 ``load_world_cloud``, ``load_world_views``). The package: ``axes.py`` (up, plan axes, origin),
-``up_planes.py`` (up refined on whole planes), ``doors.py`` (the door-height scale from the points), ``lifted.py`` (from the doors lifted onto the
-walls), ``door_masks.py`` (door edges read off the
-label masks), ``ground.py`` (the walls' foot read off the masks).
+``up_planes.py`` (up and the plan axes refined on whole planes), ``floor_lines.py`` (a blank-walled
+room's plan axes and middle read off the masks), ``doors.py`` (the door-height scale from the points),
+``lifted.py`` (from the doors lifted onto the walls), ``door_masks.py`` (door edges read off the label
+masks), ``ground.py`` (the walls' foot read off the masks).
 """
 
 
@@ -71,8 +76,8 @@ from ..options import OrientOptions
 from ..progress import Progress
 from ..stages import fingerprint, is_fresh, record_stage
 from ..workspace import Workspace
-from .axes import (camera_up, dominant_wall_angle, estimate_up, first_view_heading, local_normals, local_planes, orient_up_sign, origin_of,
-                   plan_yaw, rotation_to_z)
+from .axes import (camera_up, dominant_wall_angle, estimate_up, first_view_heading, local_normals, local_planes,
+                   orient_up_sign, origin_of, plan_yaw, rotation_to_z)
 from .floor_lines import floor_lines
 from .up_planes import refine_up, refine_yaw
 from .ceiling import ceiling_cue

@@ -147,7 +147,8 @@ def folded_peak_angle(angles: np.ndarray, options: OrientOptions, weights: np.nd
     those within ``plan_axis_window_deg`` of it; each angle counts by its ``weights`` (None: alike)."""
     folded = 4.0 * np.asarray(angles, float)  # period 90 degrees becomes 360
     bins = 180
-    hist, edges = np.histogram(np.angle(np.exp(1j * folded)), bins=bins, range=(-math.pi, math.pi), weights=weights)
+    hist, edges = np.histogram(np.angle(np.exp(1j * folded)), bins=bins, range=(-math.pi, math.pi),
+                               weights=weights)
     kernel = np.array([1.0, 2.0, 3.0, 2.0, 1.0])
     smooth = sum(w * np.roll(hist, s) for w, s in zip(kernel, range(-2, 3)))
     peak = 0.5 * (edges[np.argmax(smooth)] + edges[np.argmax(smooth) + 1])
@@ -210,7 +211,7 @@ def plan_yaw(normals_up: np.ndarray, heading: np.ndarray | None, options: Orient
              floor_xy: np.ndarray | None = None, lines_yaw: float | None = None) -> float:
     """Angle (radians) the plan axes are turned by from the frame ``normals_up`` are in (z up): the
     dominant wall direction (``dominant_wall_angle``; too few wall normals, a blank-walled room: the
-    walls' foot lines in the masks, ``lines_yaw`` (``floor_lines.floor_line_angle``), else the
+    walls' foot lines in the masks, ``lines_yaw`` (``floor_lines.floor_lines``), else the
     outline of the floor points ``floor_xy`` (n, 2), ``floor_outline_angle``; none: 0), plus the
     quarter turn that makes plan +y the wall direction ``heading`` (unit (2,), the first photo's;
     ``first_view_heading``) faces, split at ``options.plan_up_corner_split_deg``. Without a heading,

@@ -159,7 +159,7 @@ class MaskViews:
         there are at least ``door_face_min_points``. The masks outline the opening on the face, so
         reading the top on the leaf, set back behind it, makes a door seen from below too tall (a
         blank-walled room's door by 0.4-0.8 %)."""
-        from ..geometry.camera import pixel_rays
+        from ..geometry.camera import level_hits
         from ..geometry.contacts import contact_pixels
         from ..labels import FLOOR, WALL
 
@@ -183,9 +183,7 @@ class MaskViews:
                                    looking=-1)
             if not len(px):
                 continue
-            o, ray = pixel_rays(view.intrinsics, view.pose, px)
-            t = (floor_z - o[:, 2]) / ray[:, 2]  # rays that go down (looking=-1)
-            xy = o[:, :2] + t[:, None] * ray[:, :2]
+            xy, t = level_hits(view.intrinsics, view.pose, px, floor_z)  # rays that go down (looking=-1)
             for d in seen_by[vi]:
                 s = wanted[d]
                 u, n = s.frame.along_of(xy), s.frame.across_of(xy)

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ..geometry.camera import pixel_rays
+from ..geometry.camera import level_hits
 from ..geometry.contacts import LabelEdges, contact_pixels, runs
 from ..labels import FLOOR, WALL
 from ..options import OrientOptions
@@ -46,13 +46,11 @@ def floor_lines(masks: MaskViews, floor_z: float, options: OrientOptions) -> tup
         for idx in runs(pixels, marks, view, options.ground_split_px):
             if len(idx) < options.ground_min_pixels:
                 continue
-            o, d = pixel_rays(k, view.pose, pixels[idx])
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t = (floor_z - o[:, 2]) / d[:, 2]
+            hits, t = level_hits(k, view.pose, pixels[idx], floor_z)
             ok = np.isfinite(t) & (t > 0)
             if ok.sum() < options.ground_min_pixels:
                 continue
-            xy = o[ok, :2] + t[ok, None] * d[ok, :2]
+            xy = hits[ok]
             centred = xy - xy.mean(axis=0)
             _, s, vt = np.linalg.svd(centred, full_matrices=False)
             if s[0] <= 0:

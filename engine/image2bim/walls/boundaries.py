@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..artifacts.masks import read_view_masks
-from ..geometry.camera import View, pixel_rays
+from ..geometry.camera import View, level_hits
 from ..geometry.contacts import LabelEdges, contact_pixels, runs
 from ..labels import BACKGROUND, CEILING, FLOOR, WALL
 from ..options import WallOptions
@@ -80,13 +80,11 @@ def lift(view: View, pixels: np.ndarray, z: float, options: WallOptions) -> tupl
     """Contacts (n, 2 pixels) onto the level plane at height ``z``: plan points (m, 2) and their errors
     (m,), metres; contacts whose ray misses the plane ahead, or lands beyond ``boundary_max_range_m``,
     are left out."""
-    o, d = pixel_rays(view.intrinsics, view.pose, pixels)
-    dh = z - o[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = dh / d[:, 2]
+    hits, t = level_hits(view.intrinsics, view.pose, pixels, z)
+    dh = np.full(len(t), z - float(view.pose.center[2]))
     ok = np.isfinite(t) & (t > 0) & (np.abs(dh) > 1e-9)
-    xy = o[ok, :2] + t[ok, None] * d[ok, :2]
-    rng = np.linalg.norm(xy - o[ok, :2], axis=1)
+    xy = hits[ok]
+    rng = np.linalg.norm(xy - view.pose.center[:2], axis=1)
     near = rng <= options.boundary_max_range_m
     f = 0.5 * (view.intrinsics.fx + view.intrinsics.fy)
     sigma = (rng ** 2 + dh[ok] ** 2) / (np.abs(dh[ok]) * f) * options.boundary_pixel_sigma_px
