@@ -6,6 +6,8 @@ The small room's model (20 frames) is cut into two, as a walk through a doorway 
 frame is back where the whole model put it.
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -158,3 +160,32 @@ def test_a_cancelled_run_stops_the_join(small_room_sfm, tmp_path):
     with pytest.raises(InterruptedError):
         join_models(big, [small], ws.sfm / "database.db", small_room_sfm.frames.frames[0].path.parent,
                     mapping_options(options), options, str(tmp_path), token=token)
+
+
+def test_a_cancel_during_a_round_stops_before_the_next_and_reaches_the_bundle_adjustment(small_room_sfm, tmp_path,
+                                                                                       monkeypatch):
+    """The cancel comes after the first round's bundle adjustment: the bundle adjustment was given the
+    token, and no second round starts (a token cancelled before the join is stopped by pycolmap's own
+    triangulation, which the test above shows)."""
+    import pycolmap
+
+    from image2bim.poses import join
+    from image2bim.poses.mapping import mapping_options
+
+    ws, options = small_room_sfm.ws, small_room_sfm.options
+    whole = pycolmap.Reconstruction(str(ws.sfm / "0"))
+    token = pycolmap.CancellationToken()
+    given = []
+    real = pycolmap.bundle_adjustment
+
+    def adjust_then_cancel(rec, adjust, cancellation_token=None):
+        given.append(cancellation_token)
+        real(rec, adjust, cancellation_token=cancellation_token)
+        token.cancel()
+
+    monkeypatch.setattr(pycolmap, "bundle_adjustment", adjust_then_cancel)
+    with pytest.raises(InterruptedError, match="cancelled while joining"):
+        join.refine(whole, ws.sfm / "database.db", small_room_sfm.frames.frames[0].path.parent,
+                    mapping_options(options), replace(options, join_rounds=3), str(tmp_path), token=token)
+    assert given == [token]
+    assert (tmp_path / "round-0").is_dir() and not (tmp_path / "round-1").exists()
