@@ -16,7 +16,8 @@ import numpy as np
 from ..labels import CEILING, FLOOR
 from ..options import OrientOptions
 from .cues import ScaleCue
-from .doors import MAD_TO_SIGMA, MEDIAN_SE_FACTOR
+from ..geometry.robust import MAD_TO_SIGMA
+from .doors import MEDIAN_SE_FACTOR
 
 
 def level(z: np.ndarray, iterations: int = 20) -> tuple[float, float, int]:

@@ -1,6 +1,6 @@
 """Door edges read off the label masks: where the run of door pixels ends along lines on the door.
 
-``MaskViews`` holds the masks with the poses in the rotated sfm frame; ``door_edges`` projects
+``MaskViews`` holds the masks with the poses in the rotated sfm frame; ``doors_edges`` projects
 vertical lines across a door's middle into every view and reads its top (on the wall face) and its
 bottom (on the leaf's plane) where the door label ends; ``robust_edge`` makes one height per view
 and sets aside the views that disagree (imperfect masks err by whole views).
@@ -19,7 +19,8 @@ from ..geometry.robust import weighted_median
 from ..labels import DOOR
 from ..options import OrientOptions
 from ..workspace import Workspace
-from .doors import MAD_TO_SIGMA, MEDIAN_SE_FACTOR, DoorFrame
+from ..geometry.robust import MAD_TO_SIGMA
+from .doors import MEDIAN_SE_FACTOR, DoorFrame
 
 
 class Edges(NamedTuple):
@@ -89,17 +90,13 @@ class MaskViews:
         """The same masks (those kept read once) with ``views`` (sfm frame) in another rotation."""
         return MaskViews(self.ws, views, rot, self._cache)
 
-    def mask(self, name: str) -> np.ndarray | None:
-        return self._cache.get(name)
-
     def each(self, views: list[View]):
         """The masks of ``views`` in order, the next decoding while the caller reads this one."""
         return self._cache.each([v.name for v in views])
 
-    def door_edges(self, door: np.ndarray, walls: np.ndarray, options: OrientOptions) -> "Edges | None":
-        """A door's top and bottom edges read off the masks (``Edges``, sfm units), or None.
-
-        The bottom is None when too few lines show the bottom edge.
+    def doors_edges(self, doors: list[np.ndarray], walls: np.ndarray, options: OrientOptions,
+                    floor_z: float | None = None) -> list["Edges | None"]:
+        """Each door's top and bottom edges read off the masks (``Edges``, sfm units), or None.
 
         Vertical lines across the middle of the door are projected into every view; along each,
         the run of door pixels through the door's middle ends at the door's top and bottom edges.
@@ -107,15 +104,12 @@ class MaskViews:
         the leaf's plane (its points), where leaf meets floor. A run that reaches the image
         border or the end of the line is not an edge; on the face, it says how high the door goes
         at least (``Edges.top_at_least``). ``top`` is None when fewer than ``door_mask_min_edges``
-        lines show the top edge; None when, besides, fewer than two views show a lower bound.
-        """
-        return self.doors_edges([door], walls, options)[0]
+        lines show the top edge; None when, besides, fewer than two views show a lower bound. The
+        bottom is None when too few lines show the bottom edge.
 
-    def doors_edges(self, doors: list[np.ndarray], walls: np.ndarray, options: OrientOptions,
-                    floor_z: float | None = None) -> list["Edges | None"]:
-        """``door_edges`` of each door, with the views outermost: each mask is read once for every
-        door and line (a 12 MP mask is 12 MB, too many to keep them all), and once more before that
-        for the doors whose face comes from the floor line.
+        The views are outermost: each mask is read once for every door and line (a 12 MP mask is
+        12 MB, too many to keep them all), and once more before that for the doors whose face comes
+        from the floor line.
 
         ``floor_z``: the floor's height (rotated sfm frame). A door with too few wall points beside it
         (a blank wall) has its face from where the masks show that wall meeting the floor beside it

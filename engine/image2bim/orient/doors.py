@@ -24,8 +24,6 @@ if TYPE_CHECKING:  # door_masks imports this module
 
 MEDIAN_SE_FACTOR = 1.2533
 """The standard error of the median of n normal samples is about this (sqrt(pi / 2)) times sigma / sqrt(n)."""
-MAD_TO_SIGMA = 1.4826
-"""A normal sample's standard deviation is this times its median absolute deviation."""
 
 
 @dataclass(frozen=True)
@@ -152,7 +150,7 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
     ``edges``: the door's edges read off the masks (``door_masks.Edges``), or None.
     The top comes from the masks when given, averaged (inverse variance) with the points' top where
     the two agree within ``door_top_agreement_sigmas``; the bottom from the floor first, else from
-    the masks' bottom edge (read on the leaf's plane, see ``door_masks.MaskViews.door_edges``).
+    the masks' bottom edge (read on the leaf's plane, see ``door_masks.MaskViews.doors_edges``).
     """
     p = options.door_extent_percentile / 100.0
     z = door[:, 2]

@@ -35,7 +35,8 @@ from ..geometry.contacts import LabelEdges, contact_pixels, image_up, runs
 from ..labels import BACKGROUND, FLOOR, WALL
 from ..options import OrientOptions
 from .door_masks import MaskViews
-from .doors import MAD_TO_SIGMA, MEDIAN_SE_FACTOR
+from ..geometry.robust import MAD_TO_SIGMA
+from .doors import MEDIAN_SE_FACTOR
 
 
 class Ground(NamedTuple):
