@@ -374,3 +374,70 @@ def test_openings_count_by_wall_then_in_rows_from_the_bottom_each_along_the_wall
                  op("door", "w0", 2.5, 0.0, 2.1), op("other wall", "w1", 0.5, 0.9, 2.4)]
         names = [o["name"] for o in reading_order(found, ["w1", "w0"])]
         assert names == ["other wall", "down-left", "door", "down-right", "up-left", "up-right"]
+
+
+def _rect(view, box, area_px=8000, valid=(1, 1, 1, 1)):
+    from image2bim.openings.lift import Rect
+
+    return Rect(view, "window", 0, np.array(box, float), np.array(valid, bool), area_px)
+
+
+def test_a_view_inside_a_bled_mask_and_its_window_joins_the_window():
+    """A mask that bled over two windows founded a group first; a view of one window, inside it too,
+    matches the window's founder best and joins it. One that covers both windows joins neither."""
+    from image2bim.openings.grouping import founder_of
+
+    window, neighbour, bled = [1.0, 2.2, 0.9, 2.1], [3.6, 4.8, 0.9, 2.1], [0.9, 4.9, 0.8, 2.2]
+    shrunk = [1.2, 2.0, 1.1, 1.9]  # the window's mask eroded: inside all the window's founder
+    assert founder_of(np.array(shrunk), [np.array(bled), np.array(window)], 0.5, 0.1) == 1
+    assert founder_of(np.array(bled), [np.array(window), np.array(neighbour)], 0.5, 0.1) is None
+    assert founder_of(np.array([6.0, 7.0, 0.9, 2.1]), [np.array(window)], 0.5, 0.1) is None
+
+
+def test_a_bled_mask_seen_in_two_views_takes_no_view_of_the_window_inside_it_in_any_order():
+    """Two views' masks bled over a window and its neighbour alike: their group passes min_views,
+    but it covers the window's founder, seen in more views, so the second pass gives every view of
+    the window to the window, whatever order the rectangles came in."""
+    from image2bim.openings.grouping import group_rects
+
+    window = [_rect(v, [1.0 + 0.02 * (v % 3), 2.2 - 0.01 * v, 0.9, 2.1]) for v in range(8)]
+    shrunk = _rect(8, [1.25, 1.95, 1.15, 1.85], 2000)  # eroded: IoU 0.37 with the window
+    bled = [_rect(9, [0.9, 4.9, 0.8, 2.2], 30000), _rect(10, [0.95, 4.85, 0.85, 2.2], 29000)]
+    neighbour = [_rect(v, [3.6, 4.8, 0.9, 2.1]) for v in range(3)]
+    rng = np.random.default_rng(3)
+    for trial in range(20):
+        rects = window + [shrunk] + bled + neighbour
+        if trial:
+            rects = [rects[i] for i in rng.permutation(len(rects))]
+        groups = group_rects(rects, 0.5, 0.1, min_views=2)
+        ids = {id(r) for r in window}
+        (of_window,) = [g for g in groups if any(id(r) in ids for r in g)]
+        assert sorted(r.view for r in of_window) == list(range(9))
+        assert sorted(len(g) for g in groups) == [2, 3, 9]
+
+
+def test_a_sliver_the_border_cut_measures_only_its_far_side_in_every_view():
+    """A window's foot seen in the top three rows of an image, 13 pixels long: its ends are 3
+    pixels long, too short to show a run of uncut pixels, and its top is the cut; only its bottom
+    is measured, whichever way the view looks at its wall. Before, the cut top counted as measured
+    in 12 of the 13 views that see a wall there (its bottom row lay within two pixels of the cut),
+    and an end in 6."""
+    from image2bim.geometry.camera import pixel_rays
+    from image2bim.openings.lift import lift_component
+    from image2bim.openings.wall_face import WallFace, first_wall_hits
+
+    walls = [WallFace.from_dict(w) for w in br.walls_doc()["walls"]]
+    seen = 0
+    for view in br.world_views():
+        o, d = pixel_rays(br.K, view.pose, np.array([[146.5, 1.5]]))
+        (wi,), _, (side,) = first_wall_hits(walls, o, d, 0.25)
+        if wi < 0:
+            continue
+        seen += 1
+        for rows, expect in ((3, [False, False, True, False]), (12, [True, True, True, False])):
+            comp = np.zeros((br.K.height, br.K.width), np.int32)
+            comp[0:rows, 140:153] = 1
+            rect = lift_component(walls[wi], int(wi), view, 0, "window", comp, 1,
+                                  np.array([140, 0, 13, rows, 13 * rows]), OpeningOptions(), int(side))
+            assert rect.valid.tolist() == expect, (view.name, rows)
+    assert seen == 13

@@ -17,29 +17,97 @@ def by_wall_and_kind(rects: list[Rect]) -> dict:
     return out
 
 
-def overlap(a: np.ndarray, b: np.ndarray, margin: float) -> float:
-    """Intersection over the smaller rectangle's area (a partial view lies inside the whole one).
-
-    Both grow by ``margin`` first: a sliver seen at a grazing angle may lie just outside the other.
-    """
+def _intersection(a: np.ndarray, b: np.ndarray, margin: float) -> tuple[float, float, float]:
+    """The area of ``a`` and ``b``'s intersection, and each one's area, both grown by ``margin``
+    first: a sliver seen at a grazing angle may lie just outside the other."""
     a, b = a + [-margin, margin, -margin, margin], b + [-margin, margin, -margin, margin]
     iu = min(a[1], b[1]) - max(a[0], b[0])
     iz = min(a[3], b[3]) - max(a[2], b[2])
-    if iu <= 0 or iz <= 0:
-        return 0.0
-    small = min((a[1] - a[0]) * (a[3] - a[2]), (b[1] - b[0]) * (b[3] - b[2]))
-    return iu * iz / small if small > 0 else 0.0
+    inter = iu * iz if iu > 0 and iz > 0 else 0.0
+    return inter, (a[1] - a[0]) * (a[3] - a[2]), (b[1] - b[0]) * (b[3] - b[2])
 
 
-def group_rects(rects: list[Rect], min_overlap: float, margin: float) -> list[list[Rect]]:
+def founder_of(box: np.ndarray, founders: list[np.ndarray], min_overlap: float, margin: float) -> int | None:
+    """Which of the ``founders``' boxes a rectangle ``box`` joins: among those it overlaps by
+    ``min_overlap`` (of the smaller one's area: a partial view lies inside the whole one), the one
+    it matches best (intersection over union); None when it overlaps none,
+    or when it covers two of them (a mask that bled over the wall between two openings measures
+    neither). A rectangle inside a large founder (such a bled mask, when it founded a group first)
+    and matching a small one is that small one's: refusing it both, as this did, let one blob seen
+    in two views take 5 views from each of the two windows it spans, in one seed's run only."""
+    best, best_iou, covered = None, -1.0, 0
+    for i, f in enumerate(founders):
+        inter, area_box, area_f = _intersection(box, f, margin)
+        if inter <= 0 or inter < min_overlap * min(area_box, area_f):
+            continue
+        covered += inter >= min_overlap * area_f
+        iou = inter / (area_box + area_f - inter)
+        if iou > best_iou:
+            best, best_iou = i, iou
+    return None if covered >= 2 else best
+
+
+def group_rects(rects: list[Rect], min_overlap: float, margin: float, min_views: int = 0) -> list[list[Rect]]:
+    """The rectangles of one wall and kind grouped into openings (``greedy_groups``); with
+    ``min_views``, every rectangle then joins again, now against the founders of the groups seen in
+    at least that many views only (``regroup``).
+
+    The greedy pass founds a group for every blob of an imperfect mask as it comes, so whether a
+    view's rectangle joined its window hinged on the order: on a facade with noisy masks, a
+    shrunken view of one window came after a blob's group was founded in one seed's run (it then
+    overlapped two founders and joined neither) and before it in the other, which moved the
+    window's edges by 1.2 cm. The groups that pass ``min_views`` are the openings, and they are
+    the same in both runs; joining against them alone does not depend on the order.
+    """
+    groups = greedy_groups(rects, min_overlap, margin)
+    return regroup(groups, min_overlap, margin, min_views) if min_views > 0 else groups
+
+
+def regroup(groups: list[list[Rect]], min_overlap: float, margin: float, min_views: int) -> list[list[Rect]]:
+    """Each rectangle of ``groups`` joins again (``founder_of``), now among the founders of the
+    groups seen in at least ``min_views`` views that cover no such founder seen in more views;
+    the rest are grouped again among themselves (``greedy_groups``; dropped later unless seen enough).
+
+    A founder that covers a better-seen one is a mask that bled over that opening and the wall
+    around it, and several views' masks do that alike on a noisy facade; as a founder it took
+    views of the window inside it that matched it better, and whether it existed in a seed's run
+    hinged on one view (1.1 cm of a window's edges between two seeds)."""
+    views = [len({r.view for r in g}) for g in groups]
+    seen = [i for i, g in enumerate(groups) if views[i] >= min_views]
+
+    def bled(i):
+        return any(views[j] > views[i] and covers(groups[i][0].box, groups[j][0].box, min_overlap, margin)
+                   for j in seen if j != i)
+
+    kept = [groups[i][0] for i in seen if not bled(i)]
+    founders = {id(f) for f in kept}
+    joined: list[list[Rect]] = [[f] for f in kept]
+    left: list[Rect] = []
+    boxes = [f.box for f in kept]
+    for r in (r for g in groups for r in g if id(r) not in founders):
+        i = founder_of(r.box, boxes, min_overlap, margin)
+        if i is None:
+            left.append(r)
+        else:
+            joined[i].append(r)
+    return joined + greedy_groups(left, min_overlap, margin)
+
+
+def covers(a: np.ndarray, b: np.ndarray, min_overlap: float, margin: float) -> bool:
+    """Whether ``a`` holds at least ``min_overlap`` of ``b``'s area (both grown by ``margin``)."""
+    inter, _, area_b = _intersection(a, b, margin)
+    return inter > 0 and inter >= min_overlap * area_b
+
+
+def greedy_groups(rects: list[Rect], min_overlap: float, margin: float) -> list[list[Rect]]:
     """Greedy grouping: the most complete, most agreed-on view of an opening founds its group; others
     join by overlap.
 
     Agreement is the number of other rectangles that match this one (intersection over union at
     least ``min_overlap``): a component where an imperfect mask joined two openings, or a false
     blob grew one, is the largest but matches few, so it must not found a group and swallow both;
-    and one that overlaps two founders joins neither (a group of its own, dropped unless enough views
-    see the same).
+    the others join by ``founder_of`` (one that covers two founders joins neither: a group of its
+    own, dropped unless enough views see the same).
     """
     boxes = np.array([r.box for r in rects]) if rects else np.zeros((0, 4))
     agree = agreement(boxes, min_overlap)
@@ -47,14 +115,14 @@ def group_rects(rects: list[Rect], min_overlap: float, margin: float) -> list[li
     order = sorted(rects, key=lambda r: (-int(r.valid.sum()), -rank[id(r)], -r.area_px))
     groups: list[list[Rect]] = []
     for r in order:
-        joins = [i for i, g in enumerate(groups) if overlap(r.box, g[0].box, margin) >= min_overlap]
-        if len(joins) == 1:
-            groups[joins[0]].append(r)
-        else:
-            # Overlapping two openings' founders, it is both of them merged by the mask (a blob over two
+        i = founder_of(r.box, [g[0].box for g in groups], min_overlap, margin)
+        if i is None:
+            # Covering two openings' founders, it is both of them merged by the mask (a blob over two
             # windows): it measures neither. Joining the first, as it did, made the edges of whichever
             # opening came first in the order change with another seed (3 cm on a noisy facade).
             groups.append([r])
+        else:
+            groups[i].append(r)
     return groups
 
 

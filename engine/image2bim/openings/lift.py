@@ -62,7 +62,8 @@ def lift_openings(ws, walls: list[WallFace], options, progress) -> tuple[list[di
     seen = [views[i] for i in seen_views]
     found, dropped = [], []
     for (wi, kind), rects_of in by_wall_and_kind(rects).items():
-        for group in group_rects(rects_of, options.group_overlap, options.group_margin_m):
+        for group in group_rects(rects_of, options.group_overlap, options.group_margin_m,
+                                  options.min_views):
             opening, reason = _opening(walls, wi, kind, group, seen, cloud, options)
             if opening is not None:
                 found.append(opening)
@@ -264,12 +265,20 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
     if border.any():
         for e in range(4):
             axis, other = (0, 1) if e < 2 else (1, 0)
-            tol = 2.0 * float(footprint[axis])
+            lo, hi = box[2 * other], box[2 * other + 1]
+            if hi - lo < _EDGE_BINS * float(footprint[other]):
+                # A side fewer pixels long than the bins cannot show a run along most of it: the ends
+                # of a sliver the border cut, 3 pixels high, were measured in one seed's run and not
+                # in the other's, as one pixel more or less fell in a bin (2 cm of a window's width).
+                valid[e] = False
+                continue
+            # Within two pixels of the extreme, but within a quarter of the box across it: the
+            # whole of a sliver lies within two pixels of its cut side.
+            tol = min(2.0 * float(footprint[axis]), 0.25 * (box[2 * axis + 1] - box[2 * axis]))
             extreme = (uz[:, axis] <= box[e] + tol) if e % 2 == 0 else (uz[:, axis] >= box[e] - tol)
             inner = extreme & ~border
             # A measured edge is a run of non-border pixels along most of the rectangle's side; a cut
             # by the border leaves only the two corners of it at the extreme.
-            lo, hi = box[2 * other], box[2 * other + 1]
             bins = np.floor((uz[inner, other] - lo) / max(hi - lo, 1e-9) * _EDGE_BINS).astype(int)
             covered = len(np.unique(np.clip(bins, 0, _EDGE_BINS - 1)))
             valid[e] = covered >= 0.5 * _EDGE_BINS
