@@ -22,7 +22,8 @@
   and are left out of the means (the view still counts as support). Confidence is the share of the views that should
   have seen the opening (its centre projects into the image, unoccluded) that did. Masks say
   nothing about the recess, so when ``ws.cloud`` exists the depth is measured from the labelled
-  points of the opening's class inside its rectangle (``lift_depth_from_cloud``).
+  points of the opening's class inside its rectangle (``lift_depth_from_cloud``), weighed with the
+  recess of its wall's other openings of the kind (``wall_depth_prior``, ``boxes.pooled_depths``).
 
 Then every ``dbscan`` cluster gets a host wall by perpendicular distance to the face planes, among
 the walls whose extent (plus ``wall_extent_margin_m``) holds its centroid; one farther than

@@ -32,8 +32,41 @@ def rounded(x, nd: int = 4):
 
 def recess_depth(n: np.ndarray, options: OpeningOptions) -> float | None:
     """Recess behind the face from the points' signed distances n (metres, + toward the cameras)."""
-    deepest = -float(np.percentile(n, options.depth_percentile))
+    deepest = raw_recess(n, options)
     return deepest if deepest >= options.min_depth_m else None
+
+
+def raw_recess(n: np.ndarray, options: OpeningOptions) -> float:
+    """Minus the ``depth_percentile`` of the signed distances ``n`` (metres): how far behind the face
+    the opening's points reach, however shallow."""
+    return -float(np.percentile(n, options.depth_percentile))
+
+
+def pooled_depths(own: list[tuple[int, float | None]], options: OpeningOptions) -> list[float | None]:
+    """The depths of one wall's openings of one kind (metres, None: unmeasured) from ``own``: per
+    opening, its count of labelled points inside it and their raw recess (``raw_recess``; None with
+    no point).
+
+    The wall's recess is the median of the openings' own with ``min_depth_points`` or more, when at
+    least ``wall_depth_min_openings`` have them; each opening's depth is then its own recess and the
+    wall's weighed n : k (k = ``min_depth_points``), so an opening with no point of its own takes
+    the wall's. A cut at ``min_depth_points`` alone measured 16 windows of a noisy facade in one
+    seed's run and not the other (12 cm recesses, reported or not), and one with few points moved
+    by 6 cm between them. Without such a wall recess, or with ``wall_depth_prior`` off, an opening
+    with ``min_depth_points`` of its own keeps their recess and the others have none. A depth under
+    ``min_depth_m`` is none (flush)."""
+    k = options.min_depth_points
+    enough = [d for n, d in own if n >= k and d is not None]
+    prior = options.wall_depth_prior and len(enough) >= max(options.wall_depth_min_openings, 1)
+    wall = float(np.median(enough)) if prior else None
+    out = []
+    for n, d in own:
+        if prior:
+            depth = (n * d + k * wall) / (n + k) if d is not None and n > 0 else wall
+        else:
+            depth = d if n >= k else None
+        out.append(depth if depth is not None and depth >= options.min_depth_m else None)
+    return out
 
 
 def far_reason(dist: float, options: OpeningOptions) -> str:

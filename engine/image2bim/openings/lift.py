@@ -18,7 +18,7 @@ from ..artifacts.masks import read_view_masks
 from ..errors import StageError
 from ..geometry.camera import Intrinsics, pixel_rays
 from ..geometry.robust import BIWEIGHT_C, MAD_TO_SIGMA, biweight_location
-from .boxes import KINDS, box_entry, recess_depth, rounded
+from .boxes import KINDS, box_entry, pooled_depths, raw_recess, rounded
 from .grouping import by_wall_and_kind, group_rects
 from .wall_face import WallFace, first_wall_hits, views_expecting
 
@@ -62,13 +62,17 @@ def lift_openings(ws, walls: list[WallFace], options, progress) -> tuple[list[di
     seen = [views[i] for i in seen_views]
     found, dropped = [], []
     for (wi, kind), rects_of in by_wall_and_kind(rects).items():
+        kept = []
         for group in group_rects(rects_of, options.group_overlap, options.group_margin_m,
                                   options.min_views):
             opening, reason = _opening(walls, wi, kind, group, seen, cloud, options)
             if opening is not None:
-                found.append(opening)
+                kept.append(opening)
             else:
                 dropped.append(reason)
+        depths = pooled_depths([(o.depth_points, o.recess) for o in kept], options)
+        found += [box_entry(o.kind, walls[o.wall], *o.box, depth, o.confidence, **o.extra)
+                  for o, depth in zip(kept, depths)]
     for kind, n in unhosted.items():
         if n:
             dropped.append({"kind": kind, "reason": f"{n} mask component(s) whose ray meets no wall within "
@@ -139,7 +143,22 @@ def _raster_order(comp: np.ndarray, stats: np.ndarray, which: list[int], origin:
     return sorted(which, key=first)
 
 
-def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> tuple[dict | None, dict | None]:
+@dataclass
+class Found:
+    """An opening found on wall ``wall`` before its depth is settled with its wall's others."""
+    kind: str
+    wall: int
+    box: np.ndarray
+    confidence: float
+    depth_points: int
+    """Labelled points of its class inside it, near the face."""
+    recess: float | None
+    """Their raw recess (``boxes.raw_recess``), metres; None without points."""
+    extra: dict
+    """The rest of its ``openings.json`` entry (``boxes.box_entry``'s keywords)."""
+
+
+def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> tuple[Found | None, dict | None]:
     """One group of rectangles on wall ``wi`` as an opening, or None and why it is dropped.
 
     Each edge is the biweight location (``geometry.robust``) of the views that measured it, each
@@ -148,8 +167,9 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
     a median moved by the gap between two views' edges (2 cm between two seeds' runs of a facade
     with noisy masks). A partial view's cut edge is left out; an edge no view measured is the
     envelope of the partial views, a lower bound. The confidence
-    is the share of the views showing its place (``seen_views``, unoccluded) that saw it; its depth
-    comes from the labelled cloud's points of its class inside it, when there are enough.
+    is the share of the views showing its place (``seen_views``, unoccluded) that saw it; its
+    depth comes from the labelled cloud's points of its class inside it and its wall's others
+    (``boxes.pooled_depths``, once every opening of the wall is found).
     """
     wall = walls[wi]
     support = sorted({r.view for r in group})
@@ -181,21 +201,22 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
     if confidence < options.min_view_fraction:
         return drop(f"seen in {len(support)} of the {expected} views that show its place, "
                     f"min_view_fraction is {options.min_view_fraction}")
-    depth = None
+    points, recess = 0, None
     if cloud is not None:
         cls = {k: c for c, k in KINDS.items()}[kind]
         uzn = wall.to_wall(cloud.points[cloud.labels == cls])
         inside = ((uzn[:, 0] >= box[0]) & (uzn[:, 0] <= box[1]) & (uzn[:, 1] >= box[2])
                   & (uzn[:, 1] <= box[3]) & (uzn[:, 2] >= -options.max_host_distance_m)
                   & (uzn[:, 2] <= options.max_host_distance_m))
-        if inside.sum() >= options.min_depth_points:
-            depth = recess_depth(uzn[inside, 2], options)
+        points = int(inside.sum())
+        recess = raw_recess(uzn[inside, 2], options) if points else None
     fz = np.array([float(r.footprint[1]) for r in group])
     fz = fz[np.isfinite(fz) & (fz > 0)]
     pixel = round(float(np.median(fz)), 6) if len(fz) else None  # a pixel's height on the wall, metres
-    return box_entry(kind, wall, *box, depth, confidence, views=len(support),
-                     full_views=len({r.view for r in group if r.valid.all()}), edges_measured=edges,
-                     pixel_m=pixel, edge_se_m=[None if s is None else rounded(s, 6) for s in edge_se]), None
+    extra = dict(views=len(support), full_views=len({r.view for r in group if r.valid.all()}),
+                 edges_measured=edges, pixel_m=pixel,
+                 edge_se_m=[None if s is None else rounded(s, 6) for s in edge_se])
+    return Found(kind, wi, box, confidence, points, recess, extra), None
 
 
 def _edge_se(values: list[float], weights: np.ndarray, edge: float) -> float | None:

@@ -413,7 +413,15 @@ class OpeningOptions:
     lift_depth_from_cloud: bool = True
     """``lift``: measure each opening's depth from the labelled cloud's points of its class inside it."""
     min_depth_points: int = 10
-    """``lift``: fewer labelled points than this inside an opening leave its depth unmeasured."""
+    """``lift``: fewer labelled points than this inside an opening leave its depth unmeasured (with
+    ``wall_depth_prior``: its depth is its wall's, and this many points weigh as much as that)."""
+    wall_depth_prior: bool = True
+    """``lift``: each opening's depth is its own points' recess and its wall's, weighed n : k for n
+    points of its own and k = ``min_depth_points`` (``boxes.pooled_depths``); the wall's is the median
+    recess of its openings of the kind with ``min_depth_points`` each, when at least
+    ``wall_depth_min_openings`` have. Off: an opening's own points alone, when there are enough."""
+    wall_depth_min_openings: int = 2
+    """``lift``: openings of one kind on one wall with a measured recess that make that wall's."""
     max_host_distance_m: float = 0.5
     """An opening farther than this from every wall plane gets no host and is dropped, metres."""
     wall_extent_margin_m: float = 0.25
