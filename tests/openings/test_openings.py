@@ -389,9 +389,9 @@ def test_a_view_inside_a_bled_mask_and_its_window_joins_the_window():
 
     window, neighbour, bled = [1.0, 2.2, 0.9, 2.1], [3.6, 4.8, 0.9, 2.1], [0.9, 4.9, 0.8, 2.2]
     shrunk = [1.2, 2.0, 1.1, 1.9]  # the window's mask eroded: inside all the window's founder
-    assert founder_of(np.array(shrunk), [np.array(bled), np.array(window)], 0.5, 0.1) == 1
-    assert founder_of(np.array(bled), [np.array(window), np.array(neighbour)], 0.5, 0.1) is None
-    assert founder_of(np.array([6.0, 7.0, 0.9, 2.1]), [np.array(window)], 0.5, 0.1) is None
+    assert founder_of(np.array(shrunk), np.array([bled, window]), 0.5, 0.1) == 1
+    assert founder_of(np.array(bled), np.array([window, neighbour]), 0.5, 0.1) is None
+    assert founder_of(np.array([6.0, 7.0, 0.9, 2.1]), np.array([window]), 0.5, 0.1) is None
 
 
 def test_a_bled_mask_seen_in_two_views_takes_no_view_of_the_window_inside_it_in_any_order():

@@ -27,24 +27,29 @@ def _intersection(a: np.ndarray, b: np.ndarray, margin: float) -> tuple[float, f
     return inter, (a[1] - a[0]) * (a[3] - a[2]), (b[1] - b[0]) * (b[3] - b[2])
 
 
-def founder_of(box: np.ndarray, founders: list[np.ndarray], min_overlap: float, margin: float) -> int | None:
-    """Which of the ``founders``' boxes a rectangle ``box`` joins: among those it overlaps by
-    ``min_overlap`` (of the smaller one's area: a partial view lies inside the whole one), the one
-    it matches best (intersection over union); None when it overlaps none,
-    or when it covers two of them (a mask that bled over the wall between two openings measures
+def founder_of(box: np.ndarray, founders: np.ndarray, min_overlap: float, margin: float) -> int | None:
+    """Which of the ``founders``' boxes ((k, 4) u0, u1, z0, z1) a rectangle ``box`` joins: among
+    those it overlaps by ``min_overlap`` (of the smaller one's area: a partial view lies inside the
+    whole one), the one it matches best (intersection over union); None when it overlaps none, or
+    when it covers two of them (a mask that bled over the wall between two openings measures
     neither). A rectangle inside a large founder (such a bled mask, when it founded a group first)
     and matching a small one is that small one's: refusing it both, as this did, let one blob seen
-    in two views take 5 views from each of the two windows it spans, in one seed's run only."""
-    best, best_iou, covered = None, -1.0, 0
-    for i, f in enumerate(founders):
-        inter, area_box, area_f = _intersection(box, f, margin)
-        if inter <= 0 or inter < min_overlap * min(area_box, area_f):
-            continue
-        covered += inter >= min_overlap * area_f
-        iou = inter / (area_box + area_f - inter)
-        if iou > best_iou:
-            best, best_iou = i, iou
-    return None if covered >= 2 else best
+    in two views take 5 views from each of the two windows it spans, in one seed's run only.
+
+    Both grow by ``margin`` first: a sliver seen at a grazing angle may lie just outside the other."""
+    if not len(founders):
+        return None
+    grow = np.array([-margin, margin, -margin, margin])
+    a, f = box + grow, founders + grow
+    iu = np.minimum(a[1], f[:, 1]) - np.maximum(a[0], f[:, 0])
+    iz = np.minimum(a[3], f[:, 3]) - np.maximum(a[2], f[:, 2])
+    inter = np.where((iu > 0) & (iz > 0), iu * iz, 0.0)
+    area_a, area_f = (a[1] - a[0]) * (a[3] - a[2]), (f[:, 1] - f[:, 0]) * (f[:, 3] - f[:, 2])
+    joins = (inter > 0) & (inter >= min_overlap * np.minimum(area_a, area_f))
+    if not joins.any() or np.count_nonzero(joins & (inter >= min_overlap * area_f)) >= 2:
+        return None
+    iou = np.where(joins, inter / (area_a + area_f - inter), -1.0)
+    return int(np.argmax(iou))
 
 
 def group_rects(rects: list[Rect], min_overlap: float, margin: float, min_views: int = 0) -> list[list[Rect]]:
@@ -83,7 +88,7 @@ def regroup(groups: list[list[Rect]], min_overlap: float, margin: float, min_vie
     founders = {id(f) for f in kept}
     joined: list[list[Rect]] = [[f] for f in kept]
     left: list[Rect] = []
-    boxes = [f.box for f in kept]
+    boxes = np.array([f.box for f in kept]).reshape(-1, 4)
     for r in (r for g in groups for r in g if id(r) not in founders):
         i = founder_of(r.box, boxes, min_overlap, margin)
         if i is None:
@@ -114,12 +119,14 @@ def greedy_groups(rects: list[Rect], min_overlap: float, margin: float) -> list[
     rank = {id(r): a for r, a in zip(rects, agree)}
     order = sorted(rects, key=lambda r: (-int(r.valid.sum()), -rank[id(r)], -r.area_px))
     groups: list[list[Rect]] = []
+    founders = np.empty((len(rects), 4))
     for r in order:
-        i = founder_of(r.box, [g[0].box for g in groups], min_overlap, margin)
+        i = founder_of(r.box, founders[:len(groups)], min_overlap, margin)
         if i is None:
             # Covering two openings' founders, it is both of them merged by the mask (a blob over two
             # windows): it measures neither. Joining the first, as it did, made the edges of whichever
             # opening came first in the order change with another seed (3 cm on a noisy facade).
+            founders[len(groups)] = r.box
             groups.append([r])
         else:
             groups[i].append(r)
