@@ -17,14 +17,16 @@ def by_wall_and_kind(rects: list[Rect]) -> dict:
     return out
 
 
-def _intersection(a: np.ndarray, b: np.ndarray, margin: float) -> tuple[float, float, float]:
-    """The area of ``a`` and ``b``'s intersection, and each one's area, both grown by ``margin``
-    first: a sliver seen at a grazing angle may lie just outside the other."""
-    a, b = a + [-margin, margin, -margin, margin], b + [-margin, margin, -margin, margin]
-    iu = min(a[1], b[1]) - max(a[0], b[0])
-    iz = min(a[3], b[3]) - max(a[2], b[2])
-    inter = iu * iz if iu > 0 and iz > 0 else 0.0
-    return inter, (a[1] - a[0]) * (a[3] - a[2]), (b[1] - b[0]) * (b[3] - b[2])
+def _intersections(box: np.ndarray, boxes: np.ndarray, margin: float) -> tuple[np.ndarray, float, np.ndarray]:
+    """The areas of ``box``'s intersections with each of ``boxes`` ((k, 4) u0, u1, z0, z1), its own
+    area and theirs, all grown by ``margin`` first: a sliver seen at a grazing angle may lie just
+    outside the other."""
+    grow = np.array([-margin, margin, -margin, margin])
+    a, f = box + grow, boxes + grow
+    iu = np.minimum(a[1], f[:, 1]) - np.maximum(a[0], f[:, 0])
+    iz = np.minimum(a[3], f[:, 3]) - np.maximum(a[2], f[:, 2])
+    inter = np.where((iu > 0) & (iz > 0), iu * iz, 0.0)
+    return inter, (a[1] - a[0]) * (a[3] - a[2]), (f[:, 1] - f[:, 0]) * (f[:, 3] - f[:, 2])
 
 
 def founder_of(box: np.ndarray, founders: np.ndarray, min_overlap: float, margin: float) -> int | None:
@@ -34,17 +36,10 @@ def founder_of(box: np.ndarray, founders: np.ndarray, min_overlap: float, margin
     when it covers two of them (a mask that bled over the wall between two openings measures
     neither). A rectangle inside a large founder (such a bled mask, when it founded a group first)
     and matching a small one is that small one's: refusing it both, as this did, let one blob seen
-    in two views take 5 views from each of the two windows it spans, in one seed's run only.
-
-    Both grow by ``margin`` first: a sliver seen at a grazing angle may lie just outside the other."""
+    in two views take 5 views from each of the two windows it spans, in one seed's run only."""
     if not len(founders):
         return None
-    grow = np.array([-margin, margin, -margin, margin])
-    a, f = box + grow, founders + grow
-    iu = np.minimum(a[1], f[:, 1]) - np.maximum(a[0], f[:, 0])
-    iz = np.minimum(a[3], f[:, 3]) - np.maximum(a[2], f[:, 2])
-    inter = np.where((iu > 0) & (iz > 0), iu * iz, 0.0)
-    area_a, area_f = (a[1] - a[0]) * (a[3] - a[2]), (f[:, 1] - f[:, 0]) * (f[:, 3] - f[:, 2])
+    inter, area_a, area_f = _intersections(box, founders, margin)
     joins = (inter > 0) & (inter >= min_overlap * np.minimum(area_a, area_f))
     if not joins.any() or np.count_nonzero(joins & (inter >= min_overlap * area_f)) >= 2:
         return None
@@ -77,12 +72,13 @@ def regroup(groups: list[list[Rect]], min_overlap: float, margin: float, min_vie
     around it, and several views' masks do that alike on a noisy facade; as a founder it took
     views of the window inside it that matched it better, and whether it existed in a seed's run
     hinged on one view (1.1 cm of a window's edges between two seeds)."""
-    views = [len({r.view for r in g}) for g in groups]
-    seen = [i for i, g in enumerate(groups) if views[i] >= min_views]
+    views = np.array([len({r.view for r in g}) for g in groups])
+    seen = [i for i in range(len(groups)) if views[i] >= min_views]
+    seen_boxes = np.array([groups[i][0].box for i in seen]).reshape(-1, 4)
 
-    def bled(i):
-        return any(views[j] > views[i] and covers(groups[i][0].box, groups[j][0].box, min_overlap, margin)
-                   for j in seen if j != i)
+    def bled(i):  # it holds min_overlap of a founder's area that more views saw
+        inter, _, areas = _intersections(groups[i][0].box, seen_boxes, margin)
+        return bool(np.any((views[seen] > views[i]) & (inter > 0) & (inter >= min_overlap * areas)))
 
     kept = [groups[i][0] for i in seen if not bled(i)]
     founders = {id(f) for f in kept}
@@ -96,12 +92,6 @@ def regroup(groups: list[list[Rect]], min_overlap: float, margin: float, min_vie
         else:
             joined[i].append(r)
     return joined + greedy_groups(left, min_overlap, margin)
-
-
-def covers(a: np.ndarray, b: np.ndarray, min_overlap: float, margin: float) -> bool:
-    """Whether ``a`` holds at least ``min_overlap`` of ``b``'s area (both grown by ``margin``)."""
-    inter, _, area_b = _intersection(a, b, margin)
-    return inter > 0 and inter >= min_overlap * area_b
 
 
 def greedy_groups(rects: list[Rect], min_overlap: float, margin: float) -> list[list[Rect]]:
