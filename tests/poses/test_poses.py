@@ -209,6 +209,16 @@ def test_matching_runs_one_pycolmap_worker_whatever_the_thread_option(small_room
     assert seen == [database.MATCH_THREADS] == [1]
 
 
+def test_mapping_adjusts_the_whole_model_when_images_and_points_grew_by_the_global_ratio():
+    from image2bim.poses.mapping import mapping_options
+
+    for ratio in (PosesOptions().ba_global_ratio, 1.1, 1.5):
+        pipeline = mapping_options(PosesOptions(ba_global_ratio=ratio))
+        assert pipeline.ba_global_frames_ratio == pipeline.ba_global_points_ratio == pytest.approx(ratio)
+    weak = mapping_options(PosesOptions(ba_global_ratio=1.5), weak=True)
+    assert weak.ba_global_frames_ratio == pytest.approx(1.5)
+
+
 def test_the_matchers_block_and_feature_cache_hold_every_image_up_to_match_cache_images(small_room_sfm, tmp_path,
                                                                                       monkeypatch):
     """A block of 16 pairs kept 16 images' features: pairs reaching back to another pass reloaded them."""

@@ -157,6 +157,10 @@ class PosesOptions:
     two and three rounds (a plain loss: 35 and 26 mm, as bad matches across the join pulled)."""
     num_threads: int = 1
     """pycolmap mapping threads; 1 with a fixed seed makes a run repeat exactly."""
+    ba_global_ratio: float = 1.1
+    """Mapping adjusts the whole model again once its registered images and its points have grown
+    by this factor since the last time (pycolmap's ``ba_global_frames_ratio`` and
+    ``ba_global_points_ratio``; its default 1.1)."""
     feature_threads: int = -1
     """SIFT extraction threads (-1: every core). The result does not depend on it: the images are
     numbered in frame order before extraction. Matching always runs one pycolmap worker (its
