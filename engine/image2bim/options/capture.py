@@ -157,10 +157,14 @@ class PosesOptions:
     two and three rounds (a plain loss: 35 and 26 mm, as bad matches across the join pulled)."""
     num_threads: int = 1
     """pycolmap mapping threads; 1 with a fixed seed makes a run repeat exactly."""
-    ba_global_ratio: float = 1.1
+    ba_global_ratio: float = 1.3
     """Mapping adjusts the whole model again once its registered images and its points have grown
     by this factor since the last time (pycolmap's ``ba_global_frames_ratio`` and
-    ``ba_global_points_ratio``; its default 1.1)."""
+    ``ba_global_points_ratio``). pycolmap's 1.1 against 1.3, on 100 photos of 12 MP (a facade, one
+    machine, one after the other): mapping 150 -> 121 s, the run 7:34 -> 6:50, every photo registered,
+    the same reprojection error (0.477 px) and evaluation; on six scenes of seed 112 (rooms, a house, a
+    facade) every wall and opening within 0.05 cm and every metric the same; the 11 Sceaux photos:
+    mapping 9.5 -> 7.6 s, 5,673 -> 5,667 points, reprojection 1.059 -> 1.062 px."""
     feature_threads: int = -1
     """SIFT extraction threads (-1: every core). The result does not depend on it: the images are
     numbered in frame order before extraction. Matching always runs one pycolmap worker (its
