@@ -28,6 +28,13 @@ def rotation_2d(angle_rad: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+def rotation_about_z(angle_rad: float) -> np.ndarray:
+    """(3, 3) rotation about z by ``angle_rad``: ``rotation_2d`` in plan, z kept."""
+    out = np.eye(3)
+    out[:2, :2] = rotation_2d(angle_rad)
+    return out
+
+
 def kabsch_2d(src: np.ndarray, dst: np.ndarray, weights: np.ndarray | None = None):
     """Least-squares rigid motion ``dst ~ R @ src + t`` with no scale.
 

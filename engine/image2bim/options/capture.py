@@ -164,7 +164,8 @@ class PosesOptions:
     machine, one after the other): mapping 150 -> 121 s, the run 7:34 -> 6:50, every photo registered,
     the same reprojection error (0.477 px) and evaluation; on six scenes of seed 112 (rooms, a house, a
     facade) every wall and opening within 0.05 cm and every metric the same; the 11 Sceaux photos:
-    mapping 9.5 -> 7.6 s, 5,673 -> 5,667 points, reprojection 1.059 -> 1.062 px."""
+    mapping 9.5 -> 7.6 s, 5,673 -> 5,667 points, reprojection 1.059 -> 1.062 px. COLMAP's own preset
+    for video frames (``OptionManager::ModifyForVideoData``) sets 1.4."""
     feature_threads: int = -1
     """SIFT extraction threads (-1: every core). The result does not depend on it: the images are
     numbered in frame order before extraction. Matching always runs one pycolmap worker (its

@@ -71,6 +71,7 @@ from ..artifacts.cloud import load_cloud
 from ..artifacts.frames import load_frame_list, load_frames
 from ..artifacts.sfm import load_distortion, load_views
 from ..errors import InputError, StageError
+from ..geometry.plan import rotation_about_z
 from ..labels import CEILING, DOOR, FLOOR, WALL
 from ..options import OrientOptions
 from ..progress import Progress
@@ -78,15 +79,15 @@ from ..stages import fingerprint, is_fresh, record_stage
 from ..workspace import Workspace
 from .axes import (camera_up, dominant_wall_angle, estimate_up, first_view_heading, local_normals, local_planes,
                    orient_up_sign, origin_of, plan_yaw, rotation_to_z)
-from .floor_lines import floor_lines
-from .up_planes import refine_up, refine_yaw
 from .ceiling import ceiling_cue
 from .cues import ScaleCue, fuse
 from .door_masks import MaskViews
 from .doors import door_cue
+from .floor_lines import floor_lines
 from .geo import gps_cue, metric_poses_cue
 from .ground import ground_from_masks, levelling
 from .markers import marker_cue
+from .up_planes import refine_up, refine_yaw
 
 STAGE = "orient"
 
@@ -237,8 +238,7 @@ def _frame(up: np.ndarray, wall_at: np.ndarray, wall_n: np.ndarray, views: list,
     floor_xy = (floor_pts @ tilt.T)[:, :2] if len(floor_pts) else None
     yaw = plan_yaw(wall_n @ tilt.T, first_view_heading(views, tilt), options, floor_xy,
                    lines[0] if lines else None)
-    c, s = math.cos(-yaw), math.sin(-yaw)
-    rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ tilt
+    rot = rotation_about_z(-yaw) @ tilt
     if options.plan_axes_from_planes:
         rot, _ = refine_yaw(rot, wall_at, wall_n, options)
     return rot, (None if lines is None else lines[1] @ tilt @ rot.T)

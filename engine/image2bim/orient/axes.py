@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import StageError
 from ..geometry.camera import View
+from ..geometry.plan import rotation_2d
 from ..labels import FLOOR, WALL
 from ..options import OrientOptions
 
@@ -199,11 +200,14 @@ def floor_outline_angle(floor_xy: np.ndarray, options: OrientOptions) -> float |
     angles = np.arctan2(edges[:, 1], edges[:, 0]) % (0.5 * math.pi)
 
     def area(a: float) -> float:
-        c, s = math.cos(a), math.sin(a)
-        turned = hull @ np.array([[c, -s], [s, c]])
-        return float(np.prod(np.ptp(turned, axis=0)))
+        return float(np.prod(np.ptp(hull @ rotation_2d(a), axis=0)))
 
-    folded = float(min(angles, key=area))
+    return fold_quarter(float(min(angles, key=area)))
+
+
+def fold_quarter(angle: float) -> float:
+    """A plan direction (radians) modulo 90 degrees, in -pi/4..pi/4."""
+    folded = angle % (0.5 * math.pi)
     return folded - 0.5 * math.pi if folded > 0.25 * math.pi else folded
 
 

@@ -13,10 +13,10 @@ import math
 
 import numpy as np
 
+from ..geometry.robust import MAD_TO_SIGMA
 from ..labels import CEILING, FLOOR
 from ..options import OrientOptions
 from .cues import ScaleCue
-from ..geometry.robust import MAD_TO_SIGMA
 from .doors import MEDIAN_SE_FACTOR
 
 

@@ -15,11 +15,10 @@ import numpy as np
 
 from ..artifacts.masks import read_mask, read_masks
 from ..geometry.camera import Pose, View, project
-from ..geometry.robust import weighted_median
+from ..geometry.robust import MAD_TO_SIGMA, weighted_median
 from ..labels import DOOR
 from ..options import OrientOptions
 from ..workspace import Workspace
-from ..geometry.robust import MAD_TO_SIGMA
 from .doors import MEDIAN_SE_FACTOR, DoorFrame
 
 

@@ -32,10 +32,10 @@ import numpy as np
 
 from ..geometry.camera import View, pixel_rays, project
 from ..geometry.contacts import LabelEdges, contact_pixels, image_up, runs
+from ..geometry.robust import MAD_TO_SIGMA
 from ..labels import BACKGROUND, FLOOR, WALL
 from ..options import OrientOptions
 from .door_masks import MaskViews
-from ..geometry.robust import MAD_TO_SIGMA
 from .doors import MEDIAN_SE_FACTOR
 
 

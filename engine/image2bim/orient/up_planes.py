@@ -33,7 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.plan import rotation_about_z
+from ..geometry.robust import MAD_TO_SIGMA
 from ..options import OrientOptions
+from .axes import fold_quarter
+from .cues import chi2_quantile
 
 
 FLAT_POINTS = 200_000
@@ -66,7 +70,7 @@ def robust_plane(points: np.ndarray, rounds: int = 4, keep_sigmas: float = 3.0) 
         centre = sel.mean(axis=0)
         _, s, vt = np.linalg.svd(sel - centre, full_matrices=False)
         r = (points - centre) @ vt[2]
-        sigma = max(1.4826 * float(np.median(np.abs(r[keep]))), 1e-12)
+        sigma = max(MAD_TO_SIGMA * float(np.median(np.abs(r[keep]))), 1e-12)
         plane = Plane(vt[2], centre, sigma, int(keep.sum()), vt[:2], s[:2] ** 2 / int(keep.sum()))
         keep = np.abs(r) <= keep_sigmas * sigma
     return plane
@@ -161,7 +165,7 @@ def _main_level(pts: np.ndarray) -> np.ndarray:
     median's neighbourhood): a floor seen on two storeys, or a step, is not one plane."""
     z = pts[:, 2]
     med = float(np.median(z))
-    mad = 1.4826 * float(np.median(np.abs(z - med)))
+    mad = MAD_TO_SIGMA * float(np.median(np.abs(z - med)))
     return pts if mad == 0 else pts[np.abs(z - med) <= 3.0 * mad]
 
 
@@ -181,12 +185,10 @@ def _solve(rows, rhs, weights, kinds, only=None):
 def _disagrees(rows, rhs, weights, kinds, walls_only, options: OrientOptions) -> bool:
     """Whether the floor's and ceiling's constraints miss the walls' solution by more than their
     errors (chi-square at ``scale_outlier_alpha``) and by more than ``level_max_deg``."""
-    from scipy.special import gammaincinv
-
     flat = [i for i, k in enumerate(kinds) if k == "flat"]
     miss = np.array([float(rows[i] @ walls_only) - rhs[i] for i in flat])
     chi2 = float(np.sum(miss ** 2 * np.array([weights[i] for i in flat])))
-    limit = 2.0 * float(gammaincinv(0.5 * len(flat), 1.0 - options.scale_outlier_alpha))
+    limit = chi2_quantile(1.0 - options.scale_outlier_alpha, len(flat))
     return chi2 > limit and math.degrees(float(np.max(np.abs(miss)))) > options.level_max_deg
 
 
@@ -201,13 +203,11 @@ def refine_yaw(rot: np.ndarray, wall_pts: np.ndarray, wall_normals: np.ndarray,
         return rot, None
     turns, weights = [], []
     for p in planes:
-        folded = math.atan2(p.normal[1], p.normal[0]) % (0.5 * math.pi)
-        turns.append(folded - 0.5 * math.pi if folded > 0.25 * math.pi else folded)
+        turns.append(fold_quarter(math.atan2(p.normal[1], p.normal[0])))
         along = float(p.spread[np.argmin(np.abs(p.axes[:, 2]))])
         weights.append(p.count * along / p.sigma ** 2)
     turn = float(np.average(turns, weights=weights))
     if abs(math.degrees(turn)) > options.plan_axis_window_deg:
         return rot, None
-    c, s = math.cos(-turn), math.sin(-turn)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ rot, round(math.degrees(turn), 5)
+    return rotation_about_z(-turn) @ rot, round(math.degrees(turn), 5)
 

@@ -103,9 +103,8 @@ def result_summary(bim_path, workspace=None) -> dict:
     after the import."""
     import json
 
-    from ..pipeline import run_warnings
-
     from ..errors import Image2BimError
+    from ..pipeline import run_warnings
 
     doc = json.loads(Path(bim_path).read_text(encoding="utf-8"))
     source = doc.get("source", {})
