@@ -12,6 +12,7 @@ import pytest
 from image2bim.errors import InputError
 from image2bim.service.inputs import check_input_path, extract_upload
 from image2bim.service.jobs import INTERRUPTED, JobStore, clean_run_leftovers, valid_job_id
+from image2bim.service.ownership import JobLock
 from image2bim.service.worker import FlagEvent, JobProgress, planned_stages, run_job
 
 
@@ -61,6 +62,48 @@ def test_recover_fails_interrupted_jobs_and_requeues_queued_ones(store, tmp_path
     interrupted = store.read(ids[0])
     assert interrupted.state == "failed" and interrupted.error == INTERRUPTED and interrupted.finished
     assert store.read(ids[1]).state == "done"
+
+
+def test_a_running_job_whose_owner_died_is_failed_when_read(store, tmp_path):
+    """Another service ran it and was killed after this one's recover (``current``, the routes' read)."""
+    import subprocess
+    import sys
+
+    dead, live = (store.create(str(tmp_path), None, {}).id for _ in range(2))
+    for job_id in (dead, live):
+        _state(store, job_id, "running")
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from image2bim.service.ownership import JobLock; "
+        "locks = [JobLock.claim(f) for f in sys.argv[1:]]; print(all(locks), flush=True); time.sleep(60)"),
+        str(store.job_dir(dead)), str(store.job_dir(live))], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "True"
+    holder.kill()
+    holder.wait()
+    lock = JobLock.claim(store.job_dir(live))  # this process runs it now: alive
+    assert store.read(dead).state == "running"  # read alone changes nothing
+    assert {s.id: s.state for s in store.list_current()} == {dead: "failed", live: "running"}
+    interrupted = store.current(dead)
+    assert interrupted.error == INTERRUPTED and interrupted.finished and not (store.job_dir(dead) / "owner.lock").exists()
+    assert store.current(live).state == "running"
+    lock.release()
+
+
+def test_a_final_state_is_written_after_the_folder_is_settled(store, tmp_path, monkeypatch):
+    """A client that sees failed must not still find the upload's copy or a half-made mapping."""
+    def unpack(input_dir):
+        (input_dir / "images").mkdir(parents=True)
+        return input_dir / "images", None
+
+    job = store.create(None, None, {}, upload=unpack)
+    state = _state(store, job.id, "running")
+    (store.work_dir(job.id) / "sfm" / "mapping.x1").mkdir(parents=True)
+    seen = []
+    write = store.write
+    monkeypatch.setattr(store, "write", lambda s: (seen.append(sorted(
+        str(p.relative_to(store.job_dir(job.id))) for p in store.job_dir(job.id).rglob("*"))), write(s)))
+    state.state = "failed"
+    store.finish(state)
+    assert seen == [["state.json", "work", "work/sfm"]] and store.read(job.id).state == "failed"
 
 
 def test_run_job_reports_the_pipeline_error(store, tmp_path):

@@ -47,6 +47,20 @@ def test_a_reused_pid_does_not_keep_a_lock_alive(tmp_path):
     assert not process_alive(0, None) and not process_alive(-4, None)
 
 
+def test_a_zombie_holds_no_lock():
+    """A killed worker is a zombie until its parent reaps it: its pid still has a /proc entry."""
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(0.3)"])
+    start = process_start_time(child.pid)
+    assert process_alive(child.pid, start)
+    deadline = time.monotonic() + 30
+    with open(f"/proc/{child.pid}/stat", "rb") as f:
+        while b") Z " not in f.read() and time.monotonic() < deadline:
+            time.sleep(0.05)
+            f.seek(0)
+    assert not process_alive(child.pid, start)
+    child.wait()
+
+
 def test_a_worker_dies_with_its_parent_even_when_the_parent_is_killed(tmp_path):
     """The parent starts a child that calls die_with_parent and then sleeps; SIGKILL the parent."""
     script = tmp_path / "parent.py"

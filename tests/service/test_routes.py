@@ -1,6 +1,7 @@
 """The routes of the real service (``image2bim serve`` in a child process), driven over HTTP by the
 add-in's client and by plain ``requests``: answers, refusals, a failing and a cancelled job, many
-pollers at once, and a restart that keeps the finished job."""
+pollers at once, a restart that keeps the finished job, and a killed service whose running job the
+other one fails."""
 
 from __future__ import annotations
 
@@ -239,6 +240,23 @@ def test_a_worker_that_dies_fails_its_job_and_is_replaced(client, tmp_path):
     (tmp_path / "images").mkdir()
     after = wait_final(client, client.submit(str(tmp_path / "images"))["id"], timeout_s=60)
     assert after["state"] == "failed" and after["worker_pid"] != job["worker_pid"]
+
+
+@pytest.mark.slow  # two more services, one killed with a job running
+def test_a_service_killed_with_a_job_running_leaves_it_failed_on_the_other_one(tmp_path):
+    """SIGKILL: no shutdown runs and no recover comes after; the survivor fails the job when asked."""
+    scene = room_scene()
+    with running_service(tmp_path / "ws", token=TOKEN) as first, running_service(tmp_path / "ws", token=TOKEN) as other:
+        job = EngineClient(first.url, token=TOKEN).submit(str(scene.out_dir / "images"), str(scene.out_dir / "masks"),
+                                                          room_options(scene))
+        other_client = EngineClient(other.url, token=TOKEN)
+        wait_for(other_client, job["id"], lambda j: j["state"] == "running")
+        first.process.kill()
+        first.process.wait()
+        # Its worker dies with it (PR_SET_PDEATHSIG), a moment later.
+        job = wait_final(other_client, job["id"], timeout_s=30)
+        assert job["state"] == "failed" and job["error"].startswith("interrupted: the service stopped")
+        assert [j["state"] for j in other_client.jobs() if j["id"] == job["id"]] == ["failed"]
 
 
 @pytest.mark.slow  # two services, one stopped with a job running (last test: it stops the module's service)

@@ -25,7 +25,9 @@ is marked failed ("interrupted ..."): rerunning it silently could repeat whateve
 (a crash, running out of memory); posting it again resumes from the stages already done only when it
 is given the same workspace, so the error text says to submit it again. What a killed run left half
 made (pycolmap's ``sfm/mapping.*`` folders and ``database.tmp.db*``, write-then-rename temporaries,
-staging folders of a killed upload) is removed then too.
+staging folders of a killed upload) is removed then too. Two services may share a workspace: when
+one is killed after the other started, the survivor fails the dead one's running jobs as soon as it
+is asked about them (``current``, which the routes read through).
 
 The workspace may have a quota (``enforce_quota``): the oldest finished jobs are removed first.
 """
@@ -207,8 +209,7 @@ class JobStore:
                     state.state = "cancelled"
                     state.finished = now_iso()
                     state.messages.append("cancelled before it started")
-                    self.write(state)
-                    self.release_input(state)
+                    self.finish(state)
         return state
 
     def is_cancelled(self, job_id: str) -> bool:
@@ -222,23 +223,50 @@ class JobStore:
         for state in self.list():
             if state.state == "queued":
                 requeue.append(state.id)
-                continue
-            lock = JobLock.claim(self.job_dir(state.id))
-            if lock is None:
-                continue  # still owned by a live process (another service's worker)
-            with lock:
-                state = self.read(state.id)
-                if state.state == "running":
-                    state.state = "failed"
-                    state.error = INTERRUPTED
-                    state.finished = now_iso()
-                    state.messages.append(INTERRUPTED)
-                    self.write(state)
-                    self.release_input(state)
-                clean_run_leftovers(self.job_dir(state.id))
-                if self.purge_flag(state.id).exists() and state.state in FINAL_STATES:
-                    self._remove(state.id)
+            else:
+                self._settle(state.id)
         return requeue
+
+    def current(self, job_id: str, watched=()) -> JobState:
+        """``read``, after failing the job (interrupted) if it is running and its owner is gone: the
+        service running it was killed (SIGKILL, out of memory) after this one started, so no
+        ``recover`` saw it. ``watched``: pids of this service's own workers, whose death its pool
+        reports with the exit code (``WorkerPool.pids``). KeyError when there is no such job."""
+        state = self.read(job_id)
+        if (state.state != "running" or state.worker_pid in watched
+                or owner_alive(read_owner(self.job_dir(job_id)))):
+            return state
+        self._settle(job_id)
+        return self.read(job_id)
+
+    def list_current(self, watched=()) -> list[JobState]:
+        """``list``, each running job as ``current`` gives it."""
+        out = []
+        for state in self.list():
+            if state.state == "running":
+                try:
+                    state = self.current(state.id, watched)
+                except KeyError:
+                    continue  # purged meanwhile
+            out.append(state)
+        return out
+
+    def _settle(self, job_id: str) -> None:
+        """A job nobody runs: interrupted if it was running, half-made files removed, purged if asked."""
+        lock = JobLock.claim(self.job_dir(job_id))
+        if lock is None:
+            return  # still owned by a live process (another service's worker)
+        with lock:
+            state = self.read(job_id)
+            if state.state == "running":
+                state.state = "failed"
+                state.error = INTERRUPTED
+                state.finished = now_iso()
+                state.messages.append(INTERRUPTED)
+                self.finish(state)
+            clean_run_leftovers(self.job_dir(job_id))
+            if self.purge_flag(job_id).exists() and state.state in FINAL_STATES:
+                self._remove(job_id)
 
     def _clear_leftovers(self) -> None:
         """Staging folders of uploads whose process is gone, and purged folders not yet removed."""
@@ -259,13 +287,20 @@ class JobStore:
                 return
             state.state, state.error, state.finished = "failed", error, now_iso()
             state.messages.append(error)
-            self.write(state)
-            self.release_input(state)
-            clean_run_leftovers(self.job_dir(job_id))
+            self.finish(state)
             if self.purge_flag(job_id).exists():
                 self._remove(job_id)
 
     # ---------------------------------------------------------------------------------- disk
+    def finish(self, state: JobState) -> None:
+        """Write a final state, last: the folder is settled first (what a run that did not end
+        done left half made, a failed or cancelled upload's copy), so a client that sees the state
+        sees the folder as it stays."""
+        if state.state != "done":
+            clean_run_leftovers(self.job_dir(state.id))
+        self.release_input(state)
+        self.write(state)
+
     def release_input(self, state: JobState) -> None:
         """A failed or cancelled upload's unpacked copy goes (the client still has its zip)."""
         if state.upload and state.state in ("failed", "cancelled"):

@@ -28,25 +28,33 @@ from pathlib import Path
 LOCK_NAME = "owner.lock"
 
 
-def process_start_time(pid: int) -> str | None:
-    """The kernel's start time of ``pid`` (Linux: clock ticks since boot), or None when unknown."""
+def _proc_stat(pid: int) -> list[str] | None:
+    """The fields of ``/proc/PID/stat`` after the command name (Linux), or None when unknown."""
     try:
         with open(f"/proc/{int(pid)}/stat", "rb") as f:
             stat = f.read().decode("ascii", "replace")
     except OSError:
         return None
     # The command name (field 2) may hold spaces and parentheses: count fields after the last ')'.
-    fields = stat.rsplit(")", 1)[-1].split()
-    return fields[19] if len(fields) > 19 else None
+    return stat.rsplit(")", 1)[-1].split()
+
+
+def process_start_time(pid: int) -> str | None:
+    """The kernel's start time of ``pid`` (Linux: clock ticks since boot), or None when unknown."""
+    fields = _proc_stat(pid)
+    return fields[19] if fields is not None and len(fields) > 19 else None
 
 
 def process_alive(pid: int, start_time: str | None) -> bool:
-    """Whether the process ``pid`` that started at ``start_time`` still runs (a reused pid does not count)."""
+    """Whether the process ``pid`` that started at ``start_time`` still runs (a reused pid does not count,
+    nor a zombie: a killed worker whose parent has not reaped it yet holds no job)."""
     if not isinstance(pid, int) or pid <= 0:
         return False
     if sys.platform.startswith("linux"):
-        now = process_start_time(pid)
-        return now is not None and (start_time is None or now == start_time)
+        fields = _proc_stat(pid)
+        if fields is None or len(fields) <= 19 or fields[0] in ("Z", "X"):
+            return False
+        return start_time is None or fields[19] == start_time
     if os.name == "nt":  # pragma: no cover - Windows only
         import ctypes
 

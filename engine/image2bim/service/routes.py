@@ -65,9 +65,14 @@ def _store(request: Request):
     return request.app.state.store
 
 
+def _watched(request: Request) -> set[int]:
+    pool = request.app.state.pool
+    return pool.pids() if pool is not None else set()
+
+
 def _read(request: Request, job_id: str) -> JobState:
     try:
-        return _store(request).read(job_id)
+        return _store(request).current(job_id, _watched(request))
     except KeyError:
         raise HTTPException(404, f"no job {job_id!r}") from None
 
@@ -152,7 +157,7 @@ def _dump(options: JobOptions) -> dict:
 
 @router.get("/jobs", response_model=JobList)
 def list_jobs(request: Request) -> JobList:
-    return JobList(jobs=_store(request).list())
+    return JobList(jobs=_store(request).list_current(_watched(request)))
 
 
 @router.get("/jobs/{job_id}", response_model=JobState)

@@ -23,7 +23,7 @@ import traceback
 from pathlib import Path
 
 from ..progress import Progress
-from .jobs import INTERRUPTED, JobStore, clean_run_leftovers, now_iso
+from .jobs import INTERRUPTED, JobStore, now_iso
 from .ownership import JobLock, die_with_parent, parent_alive
 
 #: Rough share of a job's time per stage, for the overall progress 0..1 (poses dominates on CPU).
@@ -157,8 +157,7 @@ def _run_claimed(store: JobStore, state) -> None:
     job_id = state.id
     if store.is_cancelled(job_id):
         state.state, state.finished = "cancelled", now_iso()
-        store.write(state)
-        store.release_input(state)
+        store.finish(state)
         return
     state.state, state.started, state.worker_pid = "running", now_iso(), os.getpid()
     state.messages.append(f"running in worker process {os.getpid()}")
@@ -194,10 +193,7 @@ def _run_claimed(store: JobStore, state) -> None:
             state.error = f"internal error: {type(exc).__name__}: {exc} (traceback.txt in the job folder)"
             state.messages.append(state.error)
     state.finished = now_iso()
-    store.write(state)
-    if state.state != "done":
-        clean_run_leftovers(store.job_dir(job_id))
-    store.release_input(state)
+    store.finish(state)
 
 
 def _redacted(error: str, options: dict) -> str:
@@ -265,6 +261,11 @@ class WorkerPool:
     def submit(self, job_id: str) -> None:
         self.queue.put(job_id)
 
+    def pids(self) -> set[int]:
+        """This pool's workers, dead ones included until the monitor has failed their job."""
+        with self._lock:
+            return {p.pid for p in self.processes}
+
     def _jobs_of(self, pid):
         return [s.id for s in self.store.list() if s.state == "running" and s.worker_pid == pid]
 
@@ -311,7 +312,12 @@ class WorkerPool:
                 p.join(max(0.0, deadline - time.monotonic()))
             for p in self.processes:
                 if p.is_alive():
-                    p.terminate()
+                    # SIGKILL, not SIGTERM: pycolmap installs glog's failure handler, which answers
+                    # SIGTERM with a stack trace in the log, not async-signal-safe and so not sure to
+                    # end; while the worker lives it holds the job's lock, and failing the job needs
+                    # it. Nothing is lost: stage files are written then renamed, and fail() removes
+                    # what the run left half made.
+                    p.kill()
                     p.join(5.0)
                     for job_id in self._jobs_of(p.pid):
                         self.store.fail(job_id, INTERRUPTED)
