@@ -2,10 +2,12 @@
 
 * ``snap_directions`` (on faces, before they are measured): the orient stage put the plan axes on the
   dominant wall direction, so the Manhattan directions are near 0 and 90 degrees; the faces near
-  them fix the pair exactly (their point-weighted mean angle modulo 90). A face within
-  ``snap_angle_deg`` of one is turned onto it (its offset refitted with the direction fixed); faces
-  off both gather in oblique directions, each kept when its faces hold ``oblique_min_points`` points
-  together (a real slanted wall) and dropped otherwise (a plane through clutter or two walls);
+  them fix the pair exactly (``square_frame``: their Tukey-weighted mean angle modulo 90, weighted
+  by points). A face within ``snap_angle_deg`` of one is turned onto it (its offset refitted with
+  the direction fixed); faces off both seed groups of faces of about their direction, decided on
+  each group's mean: an oblique direction when off by more than ``snap_angle_deg`` and its faces
+  hold ``oblique_min_points`` points together (a real slanted wall), onto the frame when within it,
+  else each face on its own (an off one dropped: a plane through clutter or two walls);
 * ``pair_faces`` (on walls, once their normals face the cameras): two parallel faces seen from
   opposite sides, ``min_thickness_m`` to ``max_thickness_m`` apart and overlapping along most of the
   shorter, are the two faces of one wall: it keeps the better-seen face (more points) with the
@@ -38,40 +40,92 @@ def _gap(a: float, b: float) -> float:
     return min(d, 180.0 - d)
 
 
+def _signed_gap(a: float, b: float, period: float = 180.0) -> float:
+    """``a - b`` for directions of the given period, in [-period/2, period/2)."""
+    return (a - b + 0.5 * period) % period - 0.5 * period
+
+
+def square_frame(faces: list, options: WallOptions) -> float:
+    """The building's square frame, degrees modulo 90: a Tukey-weighted mean of the angles of the faces
+    near the plan axes, weighted by their points too. The orient stage put the axes on the dominant
+    wall direction from local normals; the faces fix it better. A face's weight falls to 0 at
+    ``snap_angle_deg`` from the frame: a face 4.9 degrees off (a real facade bent by its
+    reconstruction) pulled a plain mean by 0.24 degrees, and one seed's run had it and another's
+    (at 5.2 degrees) not, which turned every wall by that much between the two runs."""
+    c = options.snap_angle_deg
+    angles = np.array([_axis_angle(f.n) for f in faces]) % 90.0
+    points = np.array([len(f.points) for f in faces], float)
+    near = np.abs(_signed_gap(angles, 0.0, 90.0)) <= c
+    if not near.any():
+        return 0.0
+    quad = np.radians(4.0 * angles[near])  # period 90 degrees becomes 360
+    theta = math.degrees(math.atan2(points[near] @ np.sin(quad), points[near] @ np.cos(quad))) / 4.0
+    for _ in range(50):
+        d = _signed_gap(angles, theta, 90.0)
+        r = d / c
+        w = points * np.where(np.abs(r) < 1.0, (1.0 - r * r) ** 2, 0.0)
+        if w.sum() <= 0:
+            break
+        step = float(w @ d / w.sum())
+        theta += step
+        if abs(step) < 1e-9:
+            break
+    return theta % 90.0
+
+
 def snap_directions(faces: list, options: WallOptions) -> tuple[list, list[dict]]:
-    """Faces turned onto the plan's directions, and the ones dropped with why (see the module docstring)."""
+    """Faces turned onto the plan's directions, and the ones dropped with why (see the module docstring).
+
+    The faces off the square frame (``square_frame``) seed clusters of faces, strongest first: a face
+    joins the seed within ``snap_angle_deg`` of it, a face near the frame only when nearer to the seed
+    than to the frame. A cluster is decided on its point-weighted mean direction, not face by face:
+    off the frame by more than ``snap_angle_deg`` with ``oblique_min_points`` points, it is an oblique
+    direction for all its faces; within it, all its faces go onto the frame; else each face on its own.
+    On one facade's two runs, its bent faces came at 4.9 and 6.4 degrees, then at 5.2 and 5.9: face by
+    face, one run had a fifth (oblique) wall and the other not; the clusters' means, 5.7 and 5.5
+    degrees, decide both runs alike."""
     from .faces import Face
 
     if options.snap_angle_deg <= 0 or not faces:
         return faces, []
-    # The orient stage's plan axes come from local normals; the faces fix the building's own square
-    # frame better: the point-weighted mean of their angles modulo 90 degrees.
-    near = [f for f in faces if min(_gap(_axis_angle(f.n), d) for d in (0.0, 90.0)) <= options.snap_angle_deg]
-    theta = 0.0
-    if near:
-        w = np.array([len(f.points) for f in near], float)
-        quad = np.radians([4.0 * _axis_angle(f.n) for f in near])  # period 90 degrees becomes 360
-        theta = math.degrees(math.atan2(w @ np.sin(quad), w @ np.cos(quad))) / 4.0
-    directions = [theta % 180.0, (theta + 90.0) % 180.0]
-    oblique = [f for f in faces if min(_gap(_axis_angle(f.n), d) for d in directions) > options.snap_angle_deg]
-    clusters: list[list] = []
-    for f in sorted(oblique, key=lambda f: -len(f.points)):
-        for c in clusters:
-            if _gap(_axis_angle(f.n), _axis_angle(c[0].n)) <= options.snap_angle_deg:
-                c.append(f)
-                break
+    tol = options.snap_angle_deg
+    theta = square_frame(faces, options)
+    axes = [theta % 180.0, (theta + 90.0) % 180.0]
+    angles = [_axis_angle(f.n) for f in faces]
+    off_axes = [min(_gap(a, d) for d in axes) for a in angles]
+    order = sorted(range(len(faces)), key=lambda i: -len(faces[i].points))
+    seeds, members = [], {}
+    for i in order:
+        if off_axes[i] <= tol:
+            continue
+        seed = next((s for s in seeds if _gap(angles[i], angles[s]) <= tol), None)
+        if seed is None:
+            seeds.append(i)
+            members[i] = [i]
         else:
-            clusters.append([f])
-    for c in clusters:
-        if sum(len(f.points) for f in c) >= options.oblique_min_points:
-            w = np.array([len(f.points) for f in c], float)
-            doubled = np.radians([2.0 * _axis_angle(f.n) for f in c])  # mean of axes, not of vectors
-            directions.append(math.degrees(0.5 * math.atan2(w @ np.sin(doubled), w @ np.cos(doubled))) % 180.0)
+            members[seed].append(i)
+    for i in order:
+        if off_axes[i] > tol:
+            continue
+        near = [s for s in seeds if _gap(angles[i], angles[s]) <= tol and _gap(angles[i], angles[s]) < off_axes[i]]
+        if near:
+            members[min(near, key=lambda s: _gap(angles[i], angles[s]))].append(i)
+    directions, assigned = list(axes), {}
+    for s in seeds:
+        c = members[s]
+        w = np.array([len(faces[i].points) for i in c], float)
+        doubled = np.radians([2.0 * angles[i] for i in c])  # mean of axes, not of vectors
+        mean = math.degrees(0.5 * math.atan2(w @ np.sin(doubled), w @ np.cos(doubled))) % 180.0
+        if min(_gap(mean, d) for d in axes) <= tol:
+            assigned.update({i: min(axes, key=lambda d: _gap(angles[i], d)) for i in c})
+        elif w.sum() >= options.oblique_min_points:
+            directions.append(mean)
+            assigned.update({i: mean for i in c})
     out, dropped = [], []
-    for f in faces:
-        angle = _axis_angle(f.n)
-        best = min(directions, key=lambda d: _gap(angle, d))
-        if _gap(angle, best) > options.snap_angle_deg:
+    for i, f in enumerate(faces):
+        angle = angles[i]
+        best = assigned.get(i, min(directions, key=lambda d: _gap(angle, d)))
+        if i not in assigned and _gap(angle, best) > tol:
             start, end = _face_ends(f)
             dropped.append({"start": start, "end": end, "reason": (
                 f"direction {angle:.1f} degrees is off the plan's directions and its faces hold fewer than "
