@@ -160,14 +160,14 @@ def test_frames_of_several_sizes_get_a_camera_each_without_a_prior_flag(small_ro
 
 @pytest.mark.slow
 def test_a_rerun_with_other_thread_counts_is_bit_identical(small_room_sfm, tmp_path):
-    """Same frames and options, two and one extraction threads: the same bytes."""
+    """Same frames and options, two and one extraction threads and matching processes: the same bytes."""
     from dataclasses import replace
 
     runs = []
     for threads in (2, 1):
         ws = Workspace(tmp_path / f"t{threads}").create()
         shutil.copy(small_room_sfm.ws.frames_json, ws.frames_json)
-        estimate_poses(ws, replace(small_room_sfm.options, feature_threads=threads))
+        estimate_poses(ws, replace(small_room_sfm.options, feature_threads=threads, match_processes=threads))
         runs.append(ws)
     first = small_room_sfm.ws
     for ws in runs:
@@ -202,11 +202,66 @@ def _poses_again(small_room_sfm, root, **changes):
 
 def test_matching_runs_one_pycolmap_worker_whatever_the_thread_option(small_room_sfm, tmp_path, monkeypatch):
     """Two workers searching COLMAP's approximate faiss index gave other raw matches from run to run."""
-    from image2bim.poses import database
+    from image2bim.poses import matching
 
     seen = _matching_calls(monkeypatch, lambda kw: kw["matching_options"].num_threads)
-    _poses_again(small_room_sfm, tmp_path / "ws", feature_threads=2)
-    assert seen == [database.MATCH_THREADS] == [1]
+    _poses_again(small_room_sfm, tmp_path / "ws", feature_threads=2, match_processes=1)
+    assert seen == [matching.MATCH_THREADS] == [1]
+
+
+def _rows(database, table):
+    import sqlite3
+
+    con = sqlite3.connect(str(database))
+    try:
+        return con.execute(f"SELECT * FROM {table} ORDER BY rowid").fetchall()
+    finally:
+        con.close()
+
+
+def _unmatched_copy(small_room_sfm, path):
+    import pycolmap
+
+    shutil.copy(small_room_sfm.ws.sfm / "database.db", path)
+    db = pycolmap.Database.open(str(path))
+    db.clear_matches()
+    db.clear_two_view_geometries()
+    db.close()
+    return path
+
+
+def test_matching_in_processes_writes_the_database_one_process_writes_row_for_row(small_room_sfm, tmp_path):
+    """Every third pair in each of three processes, written back in the pairs' order: one process's bytes."""
+    from image2bim.poses.matching import match_in_processes, match_pairs, match_processes
+
+    pairs_file = small_room_sfm.ws.sfm / "pairs.txt"
+    pairs = [tuple(line.split()) for line in pairs_file.read_text().splitlines()]
+    assert len(pairs) >= 48
+    (tmp_path / "one").mkdir()
+    alone = _unmatched_copy(small_room_sfm, tmp_path / "one" / "database.db")
+    match_pairs(alone, pairs_file, 20, small_room_sfm.options.seed, "cpu")
+    database = _unmatched_copy(small_room_sfm, tmp_path / "database.tmp.db")
+    match_in_processes(database, pairs, 3, 20, small_room_sfm.options.seed, "cpu", None)
+    for table in ("matches", "two_view_geometries"):
+        one = _rows(alone, table)
+        assert len(one) == len(pairs) and _rows(database, table) == one, table
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["database.tmp.db", "one"]  # the parts are gone
+    # One process per core, one on a GPU, none for fewer than 16 pairs.
+    assert [match_processes(n, 0, 4, "cpu") for n in (10, 40, 100)] == [1, 2, 4]
+    assert match_processes(100, 3, 8, "cpu") == 3 and match_processes(100, 0, 8, "cuda") == 1
+
+
+def test_a_matching_process_that_fails_is_named_and_leaves_nothing(small_room_sfm, tmp_path):
+    from image2bim.errors import StageError
+    from image2bim.poses.matching import match_in_processes
+
+    pairs = [tuple(line.split()) for line in (small_room_sfm.ws.sfm / "pairs.txt").read_text().splitlines()]
+    database = _unmatched_copy(small_room_sfm, tmp_path / "database.tmp.db")
+    failed = r"matching process database.tmp.db.part0 failed \(exit code 1\): .*ValueError"
+    with pytest.raises(StageError, match=failed):
+        match_in_processes(database, pairs, 2, "not-a-number", 0, "cpu", None)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["database.tmp.db"]
+    assert _rows(database, "matches") == []
 
 
 def test_mapping_adjusts_the_whole_model_when_images_and_points_grew_by_the_global_ratio():
@@ -228,7 +283,7 @@ def test_the_matchers_block_and_feature_cache_hold_every_image_up_to_match_cache
     assert database.match_block(400, PosesOptions(match_cache_images=250)) == 250
     seen = _matching_calls(monkeypatch, lambda kw: kw["pairing_options"].block_size)
     for cache in (100, 8):
-        _poses_again(small_room_sfm, tmp_path / f"ws{cache}", match_cache_images=cache)
+        _poses_again(small_room_sfm, tmp_path / f"ws{cache}", match_cache_images=cache, match_processes=1)
     assert seen == [len(small_room_sfm.frames.frames), database.MATCH_BLOCK] == [20, 16]
 
 

@@ -60,8 +60,8 @@ def add_run_arguments(p) -> None:
                    help="seed of every random choice (pycolmap's RANSAC and mapping, the wall RANSAC runs); "
                         "the same input and seed give the same bim.json, byte for byte (default 0)")
     p.add_argument("--threads", type=int, metavar="N",
-                   help="threads for feature extraction (default: every core); the result "
-                        "does not depend on it")
+                   help="threads for feature extraction and processes for matching (default: every "
+                        "core); the result does not depend on it")
     p.add_argument("--no-mask-walls", action="store_true",
                    help="measure walls from the labelled points alone, not also from where the masks' walls "
                         "meet the floor and the ceiling (WallOptions.boundaries)")

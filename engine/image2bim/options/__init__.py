@@ -181,7 +181,7 @@ class RunOptions:
         if seed is not None:
             poses, orient, walls = replace(poses, seed=seed), replace(orient, seed=seed), replace(walls, seed=seed)
         if threads is not None:
-            poses = replace(poses, feature_threads=threads)
+            poses = replace(poses, feature_threads=threads, match_processes=threads)
         nerf = NerfOptions.preset(nerf_preset) if nerf_preset else opts.nerf
         if nerf_steps is not None:
             nerf = replace(nerf, steps=nerf_steps)

@@ -168,8 +168,12 @@ class PosesOptions:
     for video frames (``OptionManager::ModifyForVideoData``) sets 1.4."""
     feature_threads: int = -1
     """SIFT extraction threads (-1: every core). The result does not depend on it: the images are
-    numbered in frame order before extraction. Matching always runs one pycolmap worker (its
-    approximate faiss search uses every core by itself): see ``poses.database.MATCH_THREADS``."""
+    numbered in frame order before extraction. Matching runs one pycolmap worker per process (its
+    approximate faiss search is not repeatable with two): see ``poses.matching.MATCH_THREADS``."""
+    match_processes: int = 0
+    """Processes that match the pairs, each every n-th pair with its own pycolmap worker (0: one per
+    core; one on a GPU). The result does not depend on it: their matches are written back in the
+    pairs' order, and the database is the same row for row (``poses.matching``)."""
     check_min_inliers: int = 100
     """Pairs of at least this many inliers are checked against the model (``poses.consistency``); a
     second mapping pass that makes the model contradict one is set aside (``poses.mapping``)."""

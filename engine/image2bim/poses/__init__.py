@@ -26,17 +26,19 @@ point at the image centre; bundle adjustment refines focal length and the radial
 small and for the synthetic scenes 0; ``artifacts.sfm.load_reconstruction`` for exact projections).
 
 The package: ``database.py`` (cameras, images, features and matches into the COLMAP database),
-``pairs.py`` (which pairs to match), ``mapping.py`` (incremental mapping and the model's views),
+``pairs.py`` (which pairs to match), ``matching.py`` (matching them, in one process or several),
+``mapping.py`` (incremental mapping and the model's views),
 ``join.py`` (models joined through their shared points), ``consistency.py`` (strongly matched pairs
 the model contradicts: ``contradicted_pairs`` in the record, where a block of frames may be placed
 wrongly).
 
-Runs repeat bit for bit (same input, same machine, any ``feature_threads``): the cameras, rigs,
-frames and images are written into the database in frame order before pycolmap extracts, so image
-ids no longer follow the order in which extraction threads finish (they did: on 11 photos the ids
+Runs repeat bit for bit (same input, same machine, any ``feature_threads`` or ``match_processes``):
+the cameras, rigs, frames and images are written into the database in frame order before pycolmap
+extracts, so image ids no longer follow the order in which extraction threads finish (they did: on 11 photos the ids
 of neighbouring frames swapped between runs, every pair's geometry was verified the other way round,
-and the model had one 3D point more or less); matching runs one pycolmap worker (with two, the
-raw matches of some pairs changed from run to run); every two-view RANSAC has the same seed and the mapper
+and the model had one 3D point more or less); matching runs one pycolmap worker per process (with two,
+the raw matches of some pairs changed from run to run), and several processes write their matches back
+in the pairs' order (``matching.py``); every two-view RANSAC has the same seed and the mapper
 runs on ``num_threads=1`` with a fixed ``seed``. Features and matches are kept in
 the database and reused when only the mapping options change (``sfm/database.json`` records what they
 were made with). Too few registered images (below ``min_registered`` or ``min_registered_fraction``)
@@ -128,7 +130,8 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     image_dir, names = image_root(frames)
     device = resolve_device(options.device)
     opts = options_dict(options)
-    for no_effect in ("verbose", "feature_threads", "match_cache_images"):  # they change no result
+    # They change no result:
+    for no_effect in ("verbose", "feature_threads", "match_cache_images", "match_processes"):
         opts.pop(no_effect, None)
     opts["device"] = device  # what "auto" became: a CPU and a GPU run differ
     fingerprint = {

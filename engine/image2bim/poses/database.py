@@ -5,7 +5,8 @@ nothing that looks complete) or reuses it when ``sfm/database.json`` says it was
 frames with the same feature and matching options. The cameras, rigs, frames and images are written
 first, in frame order (``register_images``), so that image ids do not depend on the order in which
 extraction finishes; then the features (OpenCV's in worker processes, ``features.py``, or COLMAP's
-own), then the pairs of ``pairs.py`` are matched and verified by pycolmap.
+own), then the pairs of ``pairs.py`` are matched and verified by pycolmap (``matching.py``: in one
+process or, with the same result, in several).
 
 Matching runs in blocks of pairs (``match_block``): pycolmap looks at its cancellation token only
 between blocks, and its default block (1,225 pairs) made a cancelled job run on for 10 s; but its
@@ -26,6 +27,7 @@ from ..artifacts.frames import Frame
 from ..atomic import write_json
 from ..errors import Cancelled, InputError, StageError
 from ..options import PosesOptions
+from .matching import match_in_processes, match_pairs, match_processes, write_pairs
 from .pairs import candidate_pairs
 
 STAGE = "poses"
@@ -36,15 +38,6 @@ _MATCHING_FIELDS = ("camera", "prior_focal_factor", "matcher", "exhaustive_max",
                     "min_pair_similarity")
 MATCH_BLOCK = 16
 """The fewest pairs per pycolmap matching block (``match_block``)."""
-MATCH_THREADS = 1
-"""pycolmap matching workers. With two, the raw matches of some pairs differed between runs of the same
-input (40 frames of the synthetic room, 780 pairs: 2 of 2 runs differed; a 150-frame facade: one pair
-had 1005 or 1003 matches), and so did the model: COLMAP's CPU matcher searches an approximate faiss
-index, which is not repeatable when two workers search at once. With one worker four runs, two of them
-beside two busy processes, gave the same bytes, and matching took 21.8 s against 19.9-24.7 s with two
-(faiss itself spreads a search over the cores). ``cpu_brute_force_matcher`` is exact but took 200 s."""
-
-
 def match_block(images: int, options: PosesOptions) -> int:
     """Pairs per pycolmap matching block, and so images in its feature cache: one per image, at least
     ``MATCH_BLOCK`` and at most ``options.match_cache_images``. A cancel waits for one block: about
@@ -245,27 +238,20 @@ def _colmap_extract(database, root, names, frames, options, device, threads, tok
 
 
 def _match(ws, database, pairs, options, device, token, progress) -> float:
-    """Match and verify ``pairs`` (names) with pycolmap; the seconds inside pycolmap."""
-    import pycolmap
-
+    """Match and verify ``pairs`` (names) with pycolmap, in ``match_processes`` processes; the seconds
+    inside pycolmap."""
     if not pairs:
         return 0.0
-    matching = pycolmap.FeatureMatchingOptions()
-    matching.num_threads = MATCH_THREADS
-    matching.use_gpu = device == "cuda"
-    verification = pycolmap.TwoViewGeometryOptions()
-    verification.ransac.random_seed = options.seed  # per pair
-    pairs_file = ws.sfm / "pairs.txt"
-    pairs_file.write_text("".join(f"{a} {b}\n" for a, b in pairs), encoding="utf-8")
-    pairing = pycolmap.ImportedPairingOptions()
-    pairing.match_list_path = str(pairs_file)
-    pairing.block_size = match_block(len({name for pair in pairs for name in pair}), options)
-    progress.update(0.25, None, f"matching {len(pairs)} pairs")
+    block = match_block(len({name for pair in pairs for name in pair}), options)
+    processes = match_processes(len(pairs), options.match_processes, cores(), device)
+    where = f" in {processes} processes" if processes > 1 else ""
+    progress.update(0.25, None, f"matching {len(pairs)} pairs{where}")
     t = time.perf_counter()
-    pycolmap.match_image_pairs(database, matching_options=matching, pairing_options=pairing,
-                               verification_options=verification,
-                               device=pycolmap.Device.cuda if device == "cuda" else pycolmap.Device.cpu,
-                               cancellation_token=token)
+    if processes == 1:
+        match_pairs(database, write_pairs(ws.sfm / "pairs.txt", pairs), block, options.seed, device, token)
+    else:
+        write_pairs(ws.sfm / "pairs.txt", pairs)
+        match_in_processes(database, pairs, processes, block, options.seed, device, token, options.verbose)
     return time.perf_counter() - t
 
 
