@@ -38,6 +38,8 @@ _MATCHING_FIELDS = ("camera", "prior_focal_factor", "matcher", "exhaustive_max",
                     "min_pair_similarity")
 MATCH_BLOCK = 16
 """The fewest pairs per pycolmap matching block (``match_block``)."""
+
+
 def match_block(images: int, options: PosesOptions) -> int:
     """Pairs per pycolmap matching block, and so images in its feature cache: one per image, at least
     ``MATCH_BLOCK`` and at most ``options.match_cache_images``. A cancel waits for one block: about
