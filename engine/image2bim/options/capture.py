@@ -173,7 +173,9 @@ class PosesOptions:
     match_processes: int = 0
     """Processes that match the pairs, each every n-th pair with its own pycolmap worker (0: one per
     core; one on a GPU). The result does not depend on it: their matches are written back in the
-    pairs' order, and the database is the same row for row (``poses.matching``)."""
+    pairs' order, and the database is the same row for row (``poses.matching``). Each holds its own
+    feature cache (``match_cache_images``): on 100 photos of 12 MP two took 0.40 GB each, and the run's
+    processes together 1.03 GB; matching took 160 -> 115-117 s on 2 cores."""
     check_min_inliers: int = 100
     """Pairs of at least this many inliers are checked against the model (``poses.consistency``); a
     second mapping pass that makes the model contradict one is set aside (``poses.mapping``)."""
