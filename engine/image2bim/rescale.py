@@ -187,9 +187,11 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     # A door lifted onto a wall is as far off as that wall's face: one fitted to points has its depth
     # from them; one drawn from the masks' floor line alone rests on the floor plane and the camera
     # heights (a plain room's door came out 0.57 % tall, 2.2 of its errors, and the room's IoU fell).
-    on_points = {w.id for w in load_walls(ws) if "points" in w.sources}
+    on_points = {w.id: w for w in load_walls(ws) if "points" in w.sources}
     doors = [d for d in load_openings(ws).doors if d.get("host_wall_id") in on_points]
-    cue = lifted_door_cue(doors, load_alignment(ws).scale_factor, orient_options.door_height_m, orient_options)
+    bases = {d.get("id"): on_points[d["host_wall_id"]].base_z for d in doors}
+    cue = lifted_door_cue(doors, load_alignment(ws).scale_factor, orient_options.door_height_m, orient_options,
+                          bases)
     if cue is None:
         record_stage(ws, LIFTED, stamp, [ws.alignment_json], time.perf_counter() - t0,
                      {"cue": None, "applied": False, "change_pct": None})

@@ -229,6 +229,12 @@ class OrientOptions:
     """A door edge read off the masks may be off by this many pixels in every view alike (how the
     outline's anti-aliased pixels were thresholded): averaging views does not remove it, so it is
     added to the door cue's error as a systematic part (not in the paper)."""
+    door_foot_px: float = 3.0
+    """A door lifted onto a wall (``orient.lifted``) whose lower edge lies at most this many of its
+    pixels (``pixel_m``) above its wall's base, or below it, stands on the floor: its height is its top
+    over the base, not over its mask's lower edge, which noise and the floor's own mask eat into (seed
+    105's noisy house: doors 1.4 and 3.4 cm short, their lower edges 1.1 px above the floor). A door
+    whose foot is higher (a sill above steps) keeps its own lower edge."""
     door_outlier_ratio: float = 0.2
     """Doors whose height differs from the median by more than this fraction are not used (a door
     seen only in part, or two stacked doors grouped together)."""

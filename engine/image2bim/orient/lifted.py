@@ -28,7 +28,7 @@ from .doors import MEDIAN_SE_FACTOR, agreeing_doors
 
 
 def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: float,
-                    options: OrientOptions) -> ScaleCue | None:
+                    options: OrientOptions, bases: dict | None = None) -> ScaleCue | None:
     """``door_height_m`` over the median height of ``doors`` (``openings.json`` entries, metres at
     ``metres_per_unit``), or None when no door has both a height and ``pixel_m`` (the size of a pixel on
     its wall). The detail lists every such door as the orient stage's door cue does (``height_sfm``,
@@ -38,7 +38,8 @@ def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: fl
     usable = [d for d in doors if d.get("height", 0) > 0 and (d.get("pixel_m") or 0) > 0]
     if not usable or not metres_per_unit > 0:
         return None
-    h = np.array([d["height"] / metres_per_unit for d in usable])  # sfm units
+    bases = bases or {}
+    h = np.array([_door_height(d, bases.get(d.get("id")), options) / metres_per_unit for d in usable])  # sfm units
     pixel = np.array([d["pixel_m"] / metres_per_unit for d in usable])
     keep = agreeing_doors(h, options.door_outlier_ratio)
     med = float(np.median(h[keep]))
@@ -57,6 +58,17 @@ def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: fl
         {"id": d.get("id"), "height_sfm": round(float(hi), 9), "height_m": round(float(hi) * factor, 4),
          "pixel_sfm": round(float(p), 9), "used": bool(k)} for d, hi, p, k in zip(usable, h, pixel, keep)]}
     return ScaleCue("door_height", factor, math.sqrt(rel2), detail)
+
+
+def _door_height(door: dict, base: float | None, options: OrientOptions) -> float:
+    """The door's height, metres at the run's scale: from its wall's ``base`` (z) when its lower edge
+    is within ``door_foot_px`` of its pixels of it or below it (it stands on the floor), else its own."""
+    z = door.get("z_range")
+    if base is None or not z or len(z) != 2:
+        return float(door["height"])
+    if float(z[0]) - base <= options.door_foot_px * float(door["pixel_m"]):
+        return float(z[1]) - base
+    return float(door["height"])
 
 
 def _height_se(door: dict) -> float | None:
