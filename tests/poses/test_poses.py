@@ -465,3 +465,28 @@ def test_bad_poses_options_are_refused_before_any_work(tmp_path):
             check_options(bad)
         with pytest.raises(InputError, match=pattern):
             estimate_poses(ws, bad)
+
+
+def test_a_matching_process_exits_when_its_parent_is_gone():
+    """A killed run must not leave its matching processes going on for minutes (``_exit_with_parent``)."""
+    import subprocess
+    import sys
+    import time
+
+    from image2bim.service.ownership import process_alive, process_start_time
+
+    child = ("import sys, time; from image2bim.poses.matching import _exit_with_parent; "
+             "_exit_with_parent(int(sys.argv[1])); time.sleep(60)")
+    parent = subprocess.Popen([sys.executable, "-c", (
+        "import os, subprocess, sys, time; "
+        f"p = subprocess.Popen([sys.executable, '-c', {child!r}, str(os.getpid())]); "
+        "print(p.pid, flush=True); time.sleep(1.5)")], stdout=subprocess.PIPE, text=True)
+    pid = int(parent.stdout.readline())
+    start = process_start_time(pid)
+    time.sleep(0.8)
+    assert process_alive(pid, start)  # watching, not gone at once
+    parent.wait()  # the parent exits without waiting for its child
+    deadline = time.monotonic() + 10
+    while process_alive(pid, start) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not process_alive(pid, start)
