@@ -53,7 +53,7 @@ def add_run_arguments(p) -> None:
                    help="feature extractor: opencv (OpenCV SIFT, parallel), pycolmap (COLMAP's SIFT), auto "
                         "(COLMAP's on a CUDA GPU, else OpenCV's; the default)")
     p.add_argument("--max-features", type=int, metavar="N",
-                   help="SIFT features per image (default: sized to the image, 4,032 at 1600x1200)")
+                   help="SIFT features per image (default: sized to the image, 8,064 at 1600x1200)")
     p.add_argument("--device", choices=["auto", "cpu", "cuda"],
                    help="where COLMAP's SIFT and matching run (auto: cuda with pycolmap's CUDA build and a GPU)")
     p.add_argument("--seed", type=int, metavar="N",
