@@ -197,6 +197,20 @@ def test_fusion_by_inverse_variance_and_the_smaller_error_when_they_disagree():
     assert len(walls) == 2 and not records
 
 
+def test_a_foot_the_masks_saw_on_the_floor_is_the_fused_walls_foot():
+    """An L-room's inner wall whose points stop 0.48 m above the floor (beyond level_snap_m): its floor
+    line stands it on the floor, and its ceiling line gives its head. Without a floor line the points'
+    foot stays."""
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(0, 4, 500), 1.0 + rng.normal(0, 0.01, 500), rng.uniform(0.48, 2.3, 500)])
+    point = Wall("", (0.0, 1.0), (4.0, 1.0), (0.0, 1.0), 0.48, 1.82, 0.9, 500, (0.0, 1.0, 0.0, -1.0), offset_se=0.003)
+    seen = _wall(1.002, 0.003, sources=("floor_line", "ceiling_line"), height_from="ceiling_line")
+    (w,), _ = fuse_walls([point], [replace(seen, height=2.8)], pts, WallOptions())
+    assert w.base_z == 0.0 and abs(w.height - 2.8) < 1e-9
+    (w,), _ = fuse_walls([point], [replace(seen, height=2.8, sources=("ceiling_line",))], pts, WallOptions())
+    assert w.base_z == 0.48 and abs(w.height - 2.32) < 1e-9
+
+
 def test_textured_box_room_unchanged_by_the_lines(tmp_path):
     walls_cloud = br.labelled_cloud_world(seed=1, far_cluster=False)
     floor = _floor_cloud(np.array([[0, 0], [6, 0], [6, 4], [0, 4]], float), n=300, seed=2)
@@ -329,3 +343,25 @@ def test_rendered_plain_room_with_mask_noise(plain_room, tmp_path):
     for (s, e, n), d in zip(truth, err):
         w = min(walls, key=lambda w: -np.array(w.normal) @ np.array(n))
         assert d <= 3.0 * w.offset_se, (d, w.offset_se)
+
+
+def test_a_ceiling_ray_past_a_walls_free_end_meets_the_wall_behind_not_that_end():
+    """An L-room's inner corner: a view sees past the inner wall's end to the far wall's ceiling line.
+    Within the margin beyond that end the ray passes the inner wall's plane 0.8 m lower; it is the far
+    wall's (an inner wall took its head from such rays, 0.70 m low). A ray that meets no face within
+    its extent still takes the nearest within the margin (a face whose pieces stop short of its end)."""
+    from image2bim.geometry.camera import Intrinsics, project
+    from image2bim.walls.lines import Face, face_hits
+
+    K = Intrinsics(500.0, 500.0, 320.0, 240.0, 640, 480)
+    view = View("v", K, Pose.look_at((0.0, -2.0, 1.5), (0.0, 3.0, 1.5)))
+    inner = Face(np.array([0.0, -1.0]), 0.0, 0.01, 0.0, 3.0, [])  # y = 0 over x -3..0, its free end at x = 0
+    far = Face(np.array([0.0, -1.0]), -3.0, 0.01, -3.0, 1.0, [])  # y = 3 over x -1..3
+    contacts = np.array([[0.2, 3.0, 2.8], [-1.0, 0.0, 2.8]])  # the far wall's ceiling line; the inner wall's
+    px, _ = project(contacts, K, view.pose)
+    (inner_hits, far_hits) = face_hits([inner, far], [view], {0: [px]}, margin=0.4)
+    assert [z.round(3).tolist() for _, z in inner_hits] == [[2.8]]
+    assert [z.round(3).tolist() for _, z in far_hits] == [[2.8]]
+    # Without the far wall the first ray is the inner wall's after all (0.08 m past its end, 2.02 m up).
+    ((_, z),) = face_hits([inner], [view], {0: [px]}, margin=0.4)[0]
+    assert sorted(z.round(2).tolist()) == [2.02, 2.8]

@@ -128,7 +128,10 @@ def _fused(a: Wall, b: Wall, options: WallOptions, extend: bool = True) -> tuple
     start, end = n * rho + min(s) * u, n * rho + max(s) * u
     top_a, top_b = a.base_z + a.height, b.base_z + b.height
     top = top_b if b.height_from == "ceiling_line" else top_a
-    base = a.base_z
+    # A foot the masks saw on the floor is the wall's foot, as a head on the ceiling line is its head:
+    # the points may stop above it (furniture, a dark skirting). An L-room's inner wall had no point
+    # below 0.48 m, out of ``level_snap_m``'s reach, and stood 0.48 m too short.
+    base = min(a.base_z, b.base_z) if "floor_line" in b.sources else a.base_z
     fused = replace(a, start=(float(start[0]), float(start[1])), end=(float(end[0]), float(end[1])),
                     base_z=base, height=float(max(top - base, 1e-3)), plane=(a.plane[0], a.plane[1], 0.0, -float(rho)),
                     sources=sources, views=int(b.views), offset_se=float(se),

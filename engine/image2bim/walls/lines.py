@@ -180,15 +180,26 @@ def face_hits(faces: list[Face], views: list[View], pixels_of: dict[int, list[np
             continue
         px = np.concatenate(parts)
         o, d = pixel_rays(views[vi].intrinsics, views[vi].pose, px)
+        # A ray meets the nearest face within its extent; only a ray that meets none takes the nearest
+        # within the margin. Else a ray that passes a free end (a reentrant corner of an L-shaped
+        # room) into the space beyond was counted on that face, low: an L-room's inner wall took its
+        # head from the far wall's ceiling line, 0.70 m below its own.
         best_t = np.full(len(px), np.inf)
         best_f = np.full(len(px), -1)
+        near_t = np.full(len(px), np.inf)
+        near_f = np.full(len(px), -1)
         for fi, f in enumerate(faces):
             den = d[:, :2] @ f.n
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = (f.rho - o[:, :2] @ f.n) / den
             s = (o[:, :2] + t[:, None] * d[:, :2]) @ f.u
-            ok = np.isfinite(t) & (t > 0) & (den < 0) & (s >= f.lo - margin) & (s <= f.hi + margin) & (t < best_t)
-            best_t[ok], best_f[ok] = t[ok], fi
+            ahead = np.isfinite(t) & (t > 0) & (den < 0)
+            within = ahead & (s >= f.lo) & (s <= f.hi) & (t < best_t)
+            best_t[within], best_f[within] = t[within], fi
+            beside = ahead & (s >= f.lo - margin) & (s <= f.hi + margin) & (t < near_t)
+            near_t[beside], near_f[beside] = t[beside], fi
+        none = best_f < 0
+        best_t[none], best_f[none] = near_t[none], near_f[none]
         for fi in np.unique(best_f[best_f >= 0]):
             sel = best_f == fi
             out[int(fi)].append((vi, o[sel, 2] + best_t[sel] * d[sel, 2]))
