@@ -68,6 +68,42 @@ def test_an_l_corner_left_open_beyond_the_reach_closes_when_the_other_end_is_on_
     assert np.allclose(out["side"].end, (0.0, 2.5))
 
 
+def _l_room(inner_start_y):
+    """Seed 115's L-shaped room with noisy masks, as the walls stage left it: every corner closed but
+    one, the inner wall found over its last 0.71 m only (from y = ``inner_start_y``)."""
+    return [wall("w0", (-2.75, -3.467), (0.142, -3.466)), wall("w1", (0.138, inner_start_y), (0.137, -0.514)),
+            wall("w2", (0.137, -0.514), (2.805, -0.513)), wall("w3", (2.805, -0.513), (2.804, 3.459)),
+            wall("w4", (2.804, 3.459), (-2.752, 3.458)), wall("w5", (-2.752, 3.458), (-2.75, -3.467))]
+
+
+def test_a_plan_open_at_one_corner_only_closes_there_however_far():
+    from image2bim.walls.tidy import close_last_gap
+
+    walls = _l_room(-1.227)
+    assert close_corners(walls, WallOptions()) == walls  # 2.24 m: past the reach and the wall's own length
+    out = {w.id: w for w in close_last_gap(walls, WallOptions())}
+    # w1 goes on along its own line to w0's end (2.24 m), and w0's end moves onto that line (3 mm).
+    start = np.array(out["w1"].start)
+    assert abs(start[1] + 3.466) < 1e-3 and abs(start[0] - 0.141) < 1e-3
+    assert np.allclose(out["w0"].end, out["w1"].start)
+    assert [out[w.id] for w in walls[2:]] == walls[2:]
+
+
+def test_a_plan_with_other_free_ends_or_an_end_off_the_line_stays_open():
+    from image2bim.walls.tidy import close_last_gap
+
+    walls = _l_room(-1.227)
+    # A third free end (a stub in the room): the gap is not the plan's last, nothing moves.
+    stub = wall("stub", (-1.0, 0.0), (-1.0, 1.0))
+    assert close_last_gap(walls + [stub], WallOptions()) == walls + [stub]
+    # The free end 20 cm off the other wall's line is another wall's.
+    off = [w if w.id != "w0" else wall("w0", (-2.75, -3.467), (-0.06, -3.466)) for w in walls]
+    assert close_last_gap(off, WallOptions()) == off
+    # A wall across the gap: nothing is built through it.
+    across = wall("across", (-0.5, -2.5), (0.8, -2.5))
+    assert close_last_gap(walls + [across], WallOptions()) == walls + [across]
+
+
 def test_walls_are_numbered_from_the_plans_bottom_counter_clockwise_whichever_way_a_hair_tips_them():
     """A rectangle's side walls have their middles exactly level with the plan's middle: a
     millimetre up or down must not renumber the walls (the count used to start at -x)."""

@@ -44,8 +44,9 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
    first; an end farther off meets a wall's free end that lies on its line (``corner_on_line_m``),
    by at most its own length; an end whose line runs into such a corner goes on to it; an end left
    over moves onto a wall it nearly touches (T-junction, ``corner_snap_m``); pieces of one face line
-   at most ``max_gap_m`` apart are joined; last, where two walls still cross, the one that overshoots is
-   trimmed, else the weaker dropped.
+   at most ``max_gap_m`` apart are joined; a plan whose only two free ends are one corner's (one end
+   on the other wall's line) is closed there, however far; last, where two walls still cross, the
+   one that overshoots is trimmed, else the weaker dropped.
    What was dropped is listed in walls.json with the reason.
 
 Blank walls (issue 14): before step 7, where the views have label masks (``boundaries``), the walls'
@@ -92,7 +93,7 @@ from .layout import pair_faces, remove_crossings, snap_directions
 from .lines import boundary_walls, sky_tops
 from .measure import to_levels, to_wall
 from .sides import face_cameras
-from .tidy import close_corners, join_collinear, ordered
+from .tidy import close_corners, close_last_gap, join_collinear, ordered
 
 STAGE = "walls"
 
@@ -151,7 +152,8 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
                          f"{options.min_points} on a vertical plane)")
     progress.update(0.9, message="tidy")
     walls = pair_faces(walls, options)
-    walls, crossed = remove_crossings(join_collinear(close_corners(walls, options), options), options)
+    walls = close_last_gap(join_collinear(close_corners(walls, options), options), options)
+    walls, crossed = remove_crossings(walls, options)
     dropped += crossed
     walls = ordered(walls)
     write_walls(ws, walls, dropped, _fusion_ids(fusion, walls), floor_lines)

@@ -1,6 +1,6 @@
 """The plan tidied (step 7): corners and T-junctions closed (a thick wall met from behind at its other
-face, ``layout.back_line``), pieces of one face line joined across a gap, walls numbered around the
-middle."""
+face, ``layout.back_line``), pieces of one face line joined across a gap, a plan open at one corner
+only closed there, walls numbered around the middle."""
 
 from __future__ import annotations
 
@@ -154,6 +154,45 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
             if cand.length >= options.min_wall_length_m:
                 new[i] = cand
     return new
+
+
+def close_last_gap(walls: list[Wall], options: WallOptions) -> list[Wall]:
+    """Close a plan that is closed but for one corner: when exactly two wall ends in the whole plan
+    are free (farther than ``corner_snap_m`` from every other wall) and one of them lies on the other
+    wall's line ahead of it (within ``corner_on_line_m``), that wall goes on to it, however far,
+    crossing nothing.
+
+    ``close_corners`` caps such a move at ``corner_extend_m``, or at the moving wall's own length,
+    since a wall end on another wall's line can be chance. With every other end of the plan joined,
+    the last gap is the evidence: on an L-shaped room with noisy masks (seed 115) the points found
+    0.7 m of the 2.97 m inner wall, the rest of the plan closed, and the room was left open (IoU 0).
+    """
+    ends = [(i, which) for i in range(len(walls)) for which in ("start", "end")]
+    free = [(i, which) for i, which in ends
+            if all(_distance_to(end_of(walls[i], which)[0], w) > options.corner_snap_m
+                   for k, w in enumerate(walls) if k != i)]
+    if len(free) != 2 or free[0][0] == free[1][0]:
+        return walls
+    sin_min = math.sin(math.radians(options.snap_min_angle_deg))
+    for (i, a), (j, b) in (free, free[::-1]):
+        p, d = end_of(walls[i], a)
+        q, e = end_of(walls[j], b)
+        if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+            return walls
+        t, off = float((q - p) @ d), abs(float((q - p)[0] * d[1] - (q - p)[1] * d[0]))
+        if t > 0 and off <= options.corner_on_line_m and not crosses(p, p + t * d, walls, {i, j}):
+            meet = p + t * d
+            out = list(walls)
+            out[i], out[j] = replace_end(walls[i], a, meet), replace_end(walls[j], b, meet)
+            return out
+    return walls
+
+
+def _distance_to(p: np.ndarray, w: Wall) -> float:
+    """Plan distance from the point ``p`` to the wall's face segment."""
+    a, b = np.array(w.start), np.array(w.end)
+    t = float(np.clip((p - a) @ (b - a) / max(float((b - a) @ (b - a)), 1e-18), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * (b - a) - p))
 
 
 def join_collinear(walls: list[Wall], options: WallOptions) -> list[Wall]:
