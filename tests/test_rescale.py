@@ -102,3 +102,20 @@ def test_the_doors_measured_on_the_walls_scale_an_unscaled_run_and_are_remembere
     memo, measured = lifted_memo(ws, orient_opts, walls_opts, openings_opts)
     assert measured and memo[0].factor == cue.factor
     assert orient_and_scale(ws, orient_opts, extra_cues=memo).skipped
+
+
+def test_a_door_on_a_wall_drawn_from_the_floor_line_alone_counts_too(unscaled_run):
+    """A plain room's walls all come from the masks' floor lines; its doors lifted onto them are its
+    best scale cue (seed 116: 0.08 % off, where the orient stage's door cue was 12.9 % off)."""
+    from image2bim.options import OpeningOptions, OrientOptions, WallOptions
+    from image2bim.rescale import lifted_doors
+
+    ws, scene = unscaled_run
+    door_h = json.loads((scene.out_dir / "scene.json").read_text())["door_height_m"]
+    doc = json.loads(ws.walls_json.read_text())
+    for w in doc["walls"]:
+        w["sources"] = ["floor_line"]
+    ws.walls_json.write_text(json.dumps(doc))
+    doors = [d["id"] for d in json.loads(ws.openings_json.read_text())["doors"] if d.get("pixel_m")]
+    cue = lifted_doors(ws, OrientOptions(door_height_m=door_h), WallOptions(), OpeningOptions())
+    assert doors and [d["id"] for d in cue.detail["doors"]] == doors

@@ -171,9 +171,7 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     (``orient.lifted``); when it moves the fused scale by more than the new scale's standard error,
     orient (with it in place of the orient stage's own door cue, and the cues ``also``), walls and
     openings run again. Returns the cue, or None: no door height, ``door_from_openings`` off, an
-    openings method other than ``lift``, or no door lifted onto a wall fitted to points.
-    Only doors on walls fitted to points count (a wall drawn from the masks' floor line alone
-    carries its depth error into the door). Recorded as stage ``doors_lifted`` (the cue, whether it
+    openings method other than ``lift``, or no door lifted onto a wall. Recorded as stage ``doors_lifted`` (the cue, whether it
     was applied, the change) so that a resumed run skips all of it."""
     from .artifacts.openings import load_openings
     from .orient.lifted import lifted_door_cue
@@ -184,12 +182,15 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     progress = progress or Progress()
     t0 = time.perf_counter()
     stamp = _lifted_stamp(ws, orient_options, walls_options, openings_options)
-    # A door lifted onto a wall is as far off as that wall's face: one fitted to points has its depth
-    # from them; one drawn from the masks' floor line alone rests on the floor plane and the camera
-    # heights (a plain room's door came out 0.57 % tall, 2.2 of its errors, and the room's IoU fell).
-    on_points = {w.id: w for w in load_walls(ws) if "points" in w.sources}
-    doors = [d for d in load_openings(ws).doors if d.get("host_wall_id") in on_points]
-    bases = {d.get("id"): on_points[d["host_wall_id"]].base_z for d in doors}
+    # A door lifted onto a wall is as far off as that wall's face, fitted to points or drawn from the
+    # masks' floor line (resting on the floor plane and the camera heights). Doors on floor-line walls
+    # were left out after one came out 0.57 % tall, 2.2 of its errors. On the plain rooms of seeds
+    # 105, 106, 112 and 116 (id masks) they came 0.08-0.15 % off, and with noise 0.2 on seed 116
+    # 1.7 % (saying 1.35 %); the orient stage's door cue, the only other cue there, was 12.9 % off
+    # on seed 116 (a door whose top one photo showed) and said 3.5 %.
+    hosts = {w.id: w for w in load_walls(ws)}
+    doors = [d for d in load_openings(ws).doors if d.get("host_wall_id") in hosts]
+    bases = {d.get("id"): hosts[d["host_wall_id"]].base_z for d in doors}
     cue = lifted_door_cue(doors, load_alignment(ws).scale_factor, orient_options.door_height_m, orient_options,
                           bases)
     if cue is None:

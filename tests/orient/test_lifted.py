@@ -67,9 +67,15 @@ def test_a_door_whose_views_disagree_carries_their_spread():
     cue = lifted_door_cue([door], 0.5, 2.10, OrientOptions())
     bias = math.sqrt(2) * 0.5 * 0.004 / 2.05
     assert cue.relative_uncertainty == pytest.approx(math.hypot(bias, 0.015 / 2.05), rel=1e-6)
-    # An edge one view alone measured has no spread: the bias is all.
-    alone = dict(_door(0, 2.05), edge_se_m=[None, None, None, 0.009])
-    assert lifted_door_cue([alone], 0.5, 2.10, OrientOptions()).relative_uncertainty == pytest.approx(bias)
+    # An edge one view alone measured (its foot here) errs as one of the door's 5 views does at its
+    # other edges: 0.9 cm x sqrt(5). Counted as exact, a plain room's door said 0.36 % and was 1.71 % off.
+    alone = dict(_door(0, 2.05), edge_se_m=[None, None, None, 0.009], views=5)
+    one_view = 0.009 * math.sqrt(5)
+    assert lifted_door_cue([alone], 0.5, 2.10, OrientOptions()).relative_uncertainty == pytest.approx(
+        math.hypot(bias, math.hypot(0.009, one_view) / 2.05), rel=1e-6)
+    # No edge with a spread of its own: the bias is all.
+    bare = dict(_door(0, 2.05), edge_se_m=[None] * 4, views=5)
+    assert lifted_door_cue([bare], 0.5, 2.10, OrientOptions()).relative_uncertainty == pytest.approx(bias)
 
 
 def test_a_door_on_the_floor_is_measured_from_its_walls_base_and_one_on_a_sill_from_its_own_foot():

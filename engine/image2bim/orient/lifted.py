@@ -48,8 +48,8 @@ def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: fl
     if n >= 2:
         rel2 += (MEDIAN_SE_FACTOR * float(np.std(h[keep], ddof=1)) / med) ** 2 / n
     rel2 += (math.sqrt(2.0) * options.door_mask_bias_px * float(np.median(pixel[keep])) / med) ** 2
-    # Each door's own reads: the views' spread at its top and foot (``edge_se_m``; a door whose edge
-    # one view alone measured adds nothing here), for the median of n doors as for their mean.
+    # Each door's own reads: the views' spread at its top and foot (``edge_se_m``; an edge one view
+    # alone measured errs as one view does), for the median of n doors as for their mean.
     kept = [d for d, k in zip(usable, keep) if k]
     own = [(_height_se(d), d["height"]) for d in kept]
     rel2 += sum((se / height) ** 2 for se, height in own if se is not None) / n ** 2
@@ -73,7 +73,17 @@ def _door_height(door: dict, base: float | None, options: OrientOptions) -> floa
 
 def _height_se(door: dict) -> float | None:
     """A lifted door's height error from its top and bottom edges' (``openings.json`` ``edge_se_m``,
-    metres at the run's scale), or None when either edge has none."""
+    metres at the run's scale), or None when no edge has one.
+
+    An edge that one view alone measured has no spread of its own (``edge_se_m`` None). It errs as
+    one view of the door's other edges does: their largest standard error times the root of the
+    door's views. Left out, a plain room's door whose top one photo showed counted as exact: with
+    noisy masks its cue was 1.71 % off and said 0.36 %."""
     se = door.get("edge_se_m") or [None] * 4
-    top, bottom = se[3], se[2]
-    return None if top is None or bottom is None else math.hypot(top, bottom)
+    known = [s for s in se if s is not None]
+    if not known:
+        return None
+    one_view = max(known) * math.sqrt(max(int(door.get("views") or 1), 1))
+    top = se[3] if se[3] is not None else one_view
+    bottom = se[2] if se[2] is not None else one_view
+    return math.hypot(top, bottom)
