@@ -171,8 +171,9 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     (``orient.lifted``); when it moves the fused scale by more than the new scale's standard error,
     orient (with it in place of the orient stage's own door cue, and the cues ``also``), walls and
     openings run again. Returns the cue, or None: no door height, ``door_from_openings`` off, an
-    openings method other than ``lift``, or no door lifted onto a wall. Recorded as stage ``doors_lifted`` (the cue, whether it
-    was applied, the change) so that a resumed run skips all of it."""
+    openings method other than ``lift``, or no door lifted onto a wall. Recorded as stage
+    ``doors_lifted`` (the cue, whether it was applied, the change) so that a resumed run skips all
+    of it."""
     from .artifacts.openings import load_openings
     from .orient.lifted import lifted_door_cue
     from .stages import record_stage
