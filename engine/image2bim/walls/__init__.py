@@ -89,7 +89,7 @@ from ..workspace import Workspace
 from .boundaries import view_pieces
 from .faces import clean, drop_shadows, find_faces, merge_duplicates, merge_relief, split, with_face_band
 from .fuse import fuse_walls
-from .layout import pair_faces, remove_crossings, snap_directions
+from .layout import axis_angle, pair_faces, remove_crossings, snap_directions
 from .lines import boundary_walls, sky_tops
 from .measure import to_levels, to_wall
 from .sides import face_cameras
@@ -132,7 +132,7 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
         t1 = time.perf_counter()
         floor_z = _floor_z(floor, len(wall), views, options)
         ceiling_z = float(np.median(ceiling[:, 2])) if len(ceiling) >= options.level_min_points else None
-        directions = sorted({round(_axis_angle(np.array(w.normal)), 6) for w in walls}) or None
+        directions = sorted({round(axis_angle(np.array(w.normal)), 6) for w in walls}) or None
         # The sky contacts serve only walls whose top came from their points (a room's come from its ceiling).
         need_sky = options.sky_tops and any(w.height_from == "points" for w in walls)
         pieces, heads = view_pieces(ws, views, floor_z, options, sky=need_sky)
@@ -221,10 +221,6 @@ def _segment(piece) -> dict:
     base = piece.n * piece.rho
     return {"view": int(piece.view), "start": [round(float(v), 3) for v in base + piece.u * lo],
             "end": [round(float(v), 3) for v in base + piece.u * hi]}
-
-
-def _axis_angle(n: np.ndarray) -> float:
-    return float(np.degrees(np.arctan2(n[1], n[0])) % 180.0)
 
 
 def _fusion_ids(records: list[dict], walls: list[Wall]) -> list[dict]:

@@ -29,7 +29,7 @@ from ..geometry import plan
 from ..options import WallOptions
 
 
-def _axis_angle(n: np.ndarray) -> float:
+def axis_angle(n: np.ndarray) -> float:
     """The direction of a plan normal modulo 180 degrees, in [0, 180)."""
     return math.degrees(math.atan2(n[1], n[0])) % 180.0
 
@@ -53,7 +53,7 @@ def square_frame(faces: list, options: WallOptions) -> float:
     reconstruction) pulled a plain mean by 0.24 degrees, and one seed's run had it and another's
     (at 5.2 degrees) not, which turned every wall by that much between the two runs."""
     c = options.snap_angle_deg
-    angles = np.array([_axis_angle(f.n) for f in faces]) % 90.0
+    angles = np.array([axis_angle(f.n) for f in faces]) % 90.0
     points = np.array([len(f.points) for f in faces], float)
     near = np.abs(_signed_gap(angles, 0.0, 90.0)) <= c
     if not near.any():
@@ -91,7 +91,7 @@ def snap_directions(faces: list, options: WallOptions) -> tuple[list, list[dict]
     tol = options.snap_angle_deg
     theta = square_frame(faces, options)
     axes = [theta % 180.0, (theta + 90.0) % 180.0]
-    angles = [_axis_angle(f.n) for f in faces]
+    angles = [axis_angle(f.n) for f in faces]
     off_axes = [min(_gap(a, d) for d in axes) for a in angles]
     order = sorted(range(len(faces)), key=lambda i: -len(faces[i].points))
     seeds, members = [], {}
