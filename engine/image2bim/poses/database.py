@@ -249,10 +249,10 @@ def _match(ws, database, pairs, options, device, token, progress) -> float:
     where = f" in {processes} processes" if processes > 1 else ""
     progress.update(0.25, None, f"matching {len(pairs)} pairs{where}")
     t = time.perf_counter()
+    pairs_file = write_pairs(ws.sfm / "pairs.txt", pairs)  # the record of what was matched, either way
     if processes == 1:
-        match_pairs(database, write_pairs(ws.sfm / "pairs.txt", pairs), block, options.seed, device, token)
+        match_pairs(database, pairs_file, block, options.seed, device, token)
     else:
-        write_pairs(ws.sfm / "pairs.txt", pairs)
         match_in_processes(database, pairs, processes, block, options.seed, device, token, options.verbose)
     return time.perf_counter() - t
 

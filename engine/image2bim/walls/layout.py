@@ -34,10 +34,10 @@ def axis_angle(n: np.ndarray) -> float:
     return math.degrees(math.atan2(n[1], n[0])) % 180.0
 
 
-def _gap(a: float, b: float) -> float:
-    """Smallest difference of two directions modulo 180 degrees."""
-    d = abs(a - b) % 180.0
-    return min(d, 180.0 - d)
+def direction_gap(a: float, b: float, period: float = 180.0) -> float:
+    """Smallest difference of two directions modulo ``period`` degrees (180: plan axes)."""
+    d = abs(a - b) % period
+    return min(d, period - d)
 
 
 def _signed_gap(a: float, b: float, period: float = 180.0) -> float:
@@ -92,13 +92,13 @@ def snap_directions(faces: list, options: WallOptions) -> tuple[list, list[dict]
     theta = square_frame(faces, options)
     axes = [theta % 180.0, (theta + 90.0) % 180.0]
     angles = [axis_angle(f.n) for f in faces]
-    off_axes = [min(_gap(a, d) for d in axes) for a in angles]
+    off_axes = [min(direction_gap(a, d) for d in axes) for a in angles]
     order = sorted(range(len(faces)), key=lambda i: -len(faces[i].points))
     seeds, members = [], {}
     for i in order:
         if off_axes[i] <= tol:
             continue
-        seed = next((s for s in seeds if _gap(angles[i], angles[s]) <= tol), None)
+        seed = next((s for s in seeds if direction_gap(angles[i], angles[s]) <= tol), None)
         if seed is None:
             seeds.append(i)
             members[i] = [i]
@@ -107,25 +107,26 @@ def snap_directions(faces: list, options: WallOptions) -> tuple[list, list[dict]
     for i in order:
         if off_axes[i] > tol:
             continue
-        near = [s for s in seeds if _gap(angles[i], angles[s]) <= tol and _gap(angles[i], angles[s]) < off_axes[i]]
+        gaps = {s: direction_gap(angles[i], angles[s]) for s in seeds}
+        near = [s for s in seeds if gaps[s] <= tol and gaps[s] < off_axes[i]]
         if near:
-            members[min(near, key=lambda s: _gap(angles[i], angles[s]))].append(i)
+            members[min(near, key=gaps.get)].append(i)
     directions, assigned = list(axes), {}
     for s in seeds:
         c = members[s]
         w = np.array([len(faces[i].points) for i in c], float)
         doubled = np.radians([2.0 * angles[i] for i in c])  # mean of axes, not of vectors
         mean = math.degrees(0.5 * math.atan2(w @ np.sin(doubled), w @ np.cos(doubled))) % 180.0
-        if min(_gap(mean, d) for d in axes) <= tol:
-            assigned.update({i: min(axes, key=lambda d: _gap(angles[i], d)) for i in c})
+        if min(direction_gap(mean, d) for d in axes) <= tol:
+            assigned.update({i: min(axes, key=lambda d: direction_gap(angles[i], d)) for i in c})
         elif w.sum() >= options.oblique_min_points:
             directions.append(mean)
             assigned.update({i: mean for i in c})
     out, dropped = [], []
     for i, f in enumerate(faces):
         angle = angles[i]
-        best = assigned.get(i, min(directions, key=lambda d: _gap(angle, d)))
-        if i not in assigned and _gap(angle, best) > tol:
+        best = assigned.get(i, min(directions, key=lambda d: direction_gap(angle, d)))
+        if i not in assigned and direction_gap(angle, best) > tol:
             start, end = _face_ends(f)
             dropped.append({"start": start, "end": end, "reason": (
                 f"direction {angle:.1f} degrees is off the plan's directions and its faces hold fewer than "

@@ -37,6 +37,7 @@ from ..geometry.camera import View, pixel_rays
 from ..geometry.robust import weighted_median
 from ..options import WallOptions
 from .boundaries import Piece, fit_piece, lift
+from .layout import direction_gap
 
 
 @dataclass
@@ -61,11 +62,6 @@ class Face:
     @property
     def count(self) -> int:
         return int(sum(len(p.xy) for p in self.pieces))
-
-
-def _gap(a: float, b: float, period: float = 180.0) -> float:
-    d = abs(a - b) % period
-    return min(d, period - d)
 
 
 def plan_directions(pieces: list[Piece], options: WallOptions) -> list[float]:
@@ -94,8 +90,8 @@ def group_faces(pieces: list[Piece], directions: list[float], options: WallOptio
     dropped = []
     on: dict[tuple[int, int], list[Piece]] = {}
     for p in pieces:
-        k = min(range(len(directions)), key=lambda i: _gap(p.angle_deg, directions[i]))
-        if _gap(p.angle_deg, directions[k]) > options.snap_angle_deg:
+        k = min(range(len(directions)), key=lambda i: direction_gap(p.angle_deg, directions[i]))
+        if direction_gap(p.angle_deg, directions[k]) > options.snap_angle_deg:
             continue
         s = snapped(p, directions[k])
         ref = np.array([math.cos(math.radians(directions[k])), math.sin(math.radians(directions[k]))])
@@ -218,7 +214,8 @@ def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z:
     # room whose one wall had points (by its door) left the masks' walls across it no direction, and
     # the room open (IoU 0).
     dirs = list(directions or [])
-    dirs += [d for d in plan_directions(pieces, options) if all(_gap(d, g) > options.snap_angle_deg for g in dirs)]
+    dirs += [d for d in plan_directions(pieces, options)
+             if all(direction_gap(d, g) > options.snap_angle_deg for g in dirs)]
     faces, dropped = group_faces(pieces, dirs, options)
     ceiling = {vi: h.get("ceiling", []) for vi, h in heads.items()}
     margin = options.corner_snap_m
