@@ -280,6 +280,73 @@ def test_a_door_in_a_blank_wall_has_its_top_read_on_the_face_the_masks_floor_lin
     assert alignment.scale_factor * a == pytest.approx(1.0, abs=0.003)
 
 
+def _door_scene(rng, far_wall_patch: bool, leaf_wall_share: float = 0.0):
+    """Rotated sfm frame, metres as units: a wall along y = 0 (x 0..6, 2.6 high) with a 0.9 x 2.0 m
+    door at x 1.0..1.9 (its points, with ``leaf_wall_share`` of them called wall, as noisy masks do),
+    a floor, and, with ``far_wall_patch``, a wall along y = 4 whose patch x 3..4.5, z 0..2.6 (what
+    a view sees through an open doorway, larger than the doorway and as tall as the room) is
+    called door among that wall's own points."""
+    def wall(x0, x1, y, n, z1=2.6):
+        return np.column_stack([rng.uniform(x0, x1, n), np.full(n, y) + rng.normal(0, 0.003, n), rng.uniform(0, z1, n)])
+    near = wall(0, 6, 0.0, 3000)
+    near = near[~((near[:, 0] > 1.0) & (near[:, 0] < 1.9) & (near[:, 2] < 2.0))]
+    leaf = wall(1.0, 1.9, 0.0, 300, z1=2.0)
+    called_wall = rng.uniform(size=len(leaf)) < leaf_wall_share
+    floor = np.column_stack([rng.uniform(0, 6, 2000), rng.uniform(-3, 4, 2000), rng.normal(0, 0.003, 2000)])
+    parts = [(near, WALL), (leaf[~called_wall], DOOR), (leaf[called_wall], WALL), (floor, FLOOR)]
+    if far_wall_patch:
+        far = wall(0, 6, 4.0, 4000)
+        patch = (far[:, 0] > 3.0) & (far[:, 0] < 4.5)
+        seen = patch & (rng.uniform(size=len(far)) < 0.1)  # the few the views through the doorway made
+        parts += [(far[~seen], WALL), (far[seen], DOOR)]
+    return np.concatenate([p for p, _ in parts]), np.concatenate([np.full(len(p), c, np.uint8) for p, c in parts])
+
+
+def test_a_farther_wall_seen_through_an_open_doorway_is_not_measured_as_a_door():
+    """Through an open doorway the masks call the next room's far wall "door": its door points stand
+    among that wall's own points, where a door, an opening, holds none. It is listed, set aside, and
+    does not pull the median (an unseen apartment's cue was 24 % off, saying 6 %, two such patches
+    against one door)."""
+    from image2bim.orient.doors import door_cue, seen_through
+
+    pts, labels = _door_scene(np.random.default_rng(4), far_wall_patch=True)
+    cue, why = door_cue(pts, labels, 0.0, 2.0, OrientOptions())
+    assert why == "" and cue.factor == pytest.approx(1.0, abs=0.01)
+    doors = cue.detail["doors"]
+    assert len(doors) == 2 and [d["used"] for d in doors].count(True) == 1
+    far = next(d for d in doors if not d["used"])
+    assert far["set_aside"].startswith("seen through an open doorway (") and far["height_m"] > 2.4
+    # A real door whose leaf noisy masks half call wall is still an opening, and is measured.
+    pts, labels = _door_scene(np.random.default_rng(5), far_wall_patch=False, leaf_wall_share=0.5)
+    n_wall, n_door = seen_through(pts[labels == DOOR], pts[labels == WALL], OrientOptions())
+    assert 0.3 < n_wall / (n_wall + n_door) < 0.7
+    cue, why = door_cue(pts, labels, 0.0, 2.0, OrientOptions())
+    assert why == "" and "set_aside" not in cue.detail["doors"][0] and cue.detail["doors"][0]["used"]
+    assert cue.factor == pytest.approx(1.0, abs=0.03)  # its wall-called leaf points lower its top a little
+
+
+def test_a_door_whose_top_no_photo_shows_is_not_a_measure_and_alone_leaves_no_door_cue():
+    """Raised to where the masks show it running out of the photos, a door's top is a lower bound, and
+    so is its height: plain rooms of two unseen seeds were 5.7 and 11.2 % short that way, saying 3.0
+    and 3.5 %. Such a door is listed and set aside; with no other door the cue says why it is absent
+    (the doors lifted onto the walls measure it later, ``rescale.lifted_doors``)."""
+    from image2bim.orient import doors as doors_module
+    from image2bim.orient.door_masks import Edges
+
+    pts, labels = _door_scene(np.random.default_rng(6), far_wall_patch=False)
+    keep = ~((labels == DOOR) & (pts[:, 2] > 1.6))  # its points stop short of its top
+    pts, labels = pts[keep], labels[keep]
+    wall_above = (labels == WALL) & (pts[:, 0] > 0.8) & (pts[:, 0] < 2.1) & (pts[:, 2] > 1.6)
+    pts, labels = pts[~wall_above], labels[~wall_above]
+
+    class Masks:  # every view shows the door running out of the top of the photo at 1.9
+        def doors_edges(self, members, walls, options, floor_z):
+            return [Edges(None, None, None, None, None, None, "wall points", top_at_least=1.9) for _ in members]
+
+    cue, why = doors_module.door_cue(pts, labels, 0.0, 2.0, OrientOptions(), Masks())
+    assert cue is None and why == "every door measured was set aside: no photo shows its top (a lower bound)"
+
+
 def test_a_door_top_below_where_the_masks_show_the_door_going_on_is_raised_there_with_the_gap_as_its_error():
     """A blank-walled door seen from above: its points reach 1.6 of its 2.0 (rotated sfm frame, units),
     no wall points over it, and no photo shows its top; the masks show its pixels running on out of the

@@ -187,8 +187,14 @@ class OrientOptions:
     """With ``door_height_m``: once the openings stage has lifted the doors onto the walls, measure
     their heights there (``orient.lifted``) and run orient, walls and openings again with that cue in
     place of the door cue measured here (``rescale.lifted_doors``). Through open doorways the masks
-    call the next room "door", which spreads this stage's door points metres wide: on unseen
-    apartments its cue was 1.3-25.7 % off, the lifted doors' within 0.5 %."""
+    call the next room "door", which spread this stage's door points metres wide: on unseen
+    apartments its cue was 1.3-25.7 % off, the lifted doors' within 0.5 % (such groups are now set
+    aside, ``door_through_wall_share``)."""
+    door_lifted_precision_ratio: float = 0.5
+    """The lifted doors' cue also takes the place of this stage's door cue where the two agree but the
+    scale it gives has at most this share of the run's error (a door the orient stage read through an
+    open doorway said 47 % where the lifted doors said 0.3 %). Where both are about as precise, the
+    rerun is skipped: on 49 rendered runs neither was the closer one more often (25 to 24)."""
     door_from_masks: bool = True
     """Read each door's top edge off the label masks (lines on its wall face projected into every
     view) where they show it; the bottom is the floor in front (the masks' lower edge only without
@@ -238,6 +244,16 @@ class OrientOptions:
     door_outlier_ratio: float = 0.2
     """Doors whose height differs from the median by more than this fraction are not used (a door
     seen only in part, or two stacked doors grouped together)."""
+    door_through_band_fraction: float = 0.1
+    """A door is an opening in its wall: the box its points span (inside the trimmed span, between
+    their low and high heights, within this fraction of its rough height across its plane) holds no
+    wall (``doors.seen_through``). Not in the paper."""
+    door_through_wall_share: float = 0.8
+    """A door group whose box holds more than this share of wall points (of its wall and door points
+    there) is a farther surface seen through an open doorway, which the masks call "door", and is not
+    measured: an unseen apartment's cue was 24 % off that way, saying 6 %. Its far walls held 90-99 %
+    wall there; a real door under mask noise 0.2 up to 74 % (its leaf's points called wall). Not in
+    the paper."""
     seed: int = 0
     """Seed of the normal-point sample."""
 

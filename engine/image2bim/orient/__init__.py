@@ -264,9 +264,11 @@ def _cues(ws, pts_r, labels, origin, views, rot, options: OrientOptions, n_floor
         cues.append(ScaleCue("given", float(options.scale), 0.0))
     if options.door_height_m is not None:
         floor_z = origin[2] if n_floor >= options.min_surface_points else None
-        cue = door_cue(pts_r, labels, floor_z, options.door_height_m, options,
-                       masks if options.door_from_masks else None)
-        if cue is None:
+        cue, why = door_cue(pts_r, labels, floor_z, options.door_height_m, options,
+                            masks if options.door_from_masks else None)
+        if why:
+            messages.append(f"door height: {why}")
+        elif cue is None:
             least = (f"{options.door_min_points}, or {options.door_min_points_masked} whose top the masks read"
                      if masks is not None else f"{options.door_min_points}")
             messages.append(f"door height: no door found in {ws.cloud} ({int(np.sum(labels == DOOR))} door-labelled "
@@ -302,7 +304,7 @@ def _prior(pts_r, labels, origin, views, rot, options: OrientOptions, n_floor: i
         h = float(np.median(heights))
         if h > 0:
             return options.prior_camera_height_m / h, f"the cameras {options.prior_camera_height_m} m above the floor"
-    cue = door_cue(pts_r, labels, None, options.prior_door_height_m, replace(options, door_from_masks=False))
+    cue, _ = door_cue(pts_r, labels, None, options.prior_door_height_m, replace(options, door_from_masks=False))
     if cue is not None:
         return cue.factor, f"doors {options.prior_door_height_m} m tall"
     return 1.0, "reconstruction units"

@@ -70,18 +70,24 @@ class DoorMeasure:
     fraction of a pixel in every view alike), relative: it does not average out over doors."""
     top_from: str
     bottom_from: str
+    top_seen: bool = True
+    """False when no view showed the top: it was raised to where the masks show the door going on
+    out of the photos, so the height is only a lower bound."""
 
 
 def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_height_m: float,
-             options: OrientOptions, masks: "MaskViews | None" = None) -> ScaleCue | None:
-    """The door-height cue: ``door_height_m`` over the robust median of the doors' heights, or None
-    when no door group has enough points.
+             options: OrientOptions, masks: "MaskViews | None" = None) -> tuple[ScaleCue | None, str]:
+    """The door-height cue: ``door_height_m`` over the robust median of the doors' heights, and "";
+    None and "" when no door group has enough points; None and why when every door measured was set
+    aside (seen through an open doorway, or its top out of every photo).
 
     ``pts_r``: (n, 3) points in the rotated sfm frame (z up, sfm units), ``labels`` their classes,
     ``floor_z`` the floor level there (None: no floor points). Every door measured is listed in the
     cue's detail with its height (sfm units, and metres at the cue's scale), where its top and
-    bottom came from, and whether it was used (a door whose height is off the median by more than
-    ``door_outlier_ratio`` is not: seen in part, or two doors grouped).
+    bottom came from, and whether it was used, with why not: a group seen through an open doorway
+    (``seen_through``), a door whose top no photo shows (its height a lower bound: the plain rooms of
+    two unseen seeds were 5.7 and 11.2 % short that way, saying 3.0 and 3.5 %), or a height off the
+    median of the rest by more than ``door_outlier_ratio`` (seen in part, or two doors grouped).
     The error adds the doors' own errors (they average over doors), their spread (a median's
     standard error) and the systematic part of the mask reads (it does not average).
     """
@@ -89,19 +95,20 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
 
     door_r = pts_r[labels == DOOR]
     least = options.door_min_points if masks is None else min(options.door_min_points, options.door_min_points_masked)
+    none = (None, "")
     if len(door_r) < least:
-        return None
+        return none
     z = door_r[:, 2]
     extent = float(np.percentile(z, 100.0 - options.door_rough_trim_pct) - np.percentile(z, options.door_rough_trim_pct))
     if extent <= 0:
-        return None
+        return none
     # Doors are full height, so group them in plan: a textureless band across a door cannot split it.
     plan = np.column_stack([door_r[:, :2], np.zeros(len(door_r))])
     pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(plan))
     groups = np.asarray(pcd.cluster_dbscan(eps=options.door_cluster_eps_fraction * extent,
                                            min_points=options.door_core_points))
     walls, floor = pts_r[labels == WALL], pts_r[labels == FLOOR]
-    doors: list[tuple[np.ndarray, DoorMeasure]] = []
+    doors: list[tuple[np.ndarray, DoorMeasure, str]] = []  # plan centre, measure, why it is set aside
     members = [door_r[groups == g] for g in range(groups.max() + 1 if len(groups) else 0)]
     members = [m for m in members if len(m) >= least]
     # All doors at once: each mask is read once for them all.
@@ -112,13 +119,21 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
             continue
         m = one_door(member, walls, floor, floor_z, options, edges)
         if m.height > 0:
-            doors.append((member[:, :2].mean(axis=0), m))
+            n_wall, n_door = seen_through(member, walls, options)
+            why = (f"seen through an open doorway ({n_wall} wall points where it stands, {n_door} door points)"
+                   if n_wall > options.door_through_wall_share * (n_wall + n_door)
+                   else "" if m.top_seen else "no photo shows its top (a lower bound)")
+            doors.append((member[:, :2].mean(axis=0), m, why))
     if not doors:
-        return None
-    h = np.array([m.height for _, m in doors])
-    keep = agreeing_doors(h, options.door_outlier_ratio)
-    kept = [m for (_, m), k in zip(doors, keep) if k]
-    h = h[keep]
+        return none
+    if all(why for _, _, why in doors):
+        return None, f"every door measured was set aside: {'; '.join(sorted({why for _, _, why in doors}))}"
+    usable = np.array([not why for _, _, why in doors])
+    h_all = np.array([m.height for _, m, _ in doors])
+    keep = np.zeros(len(doors), bool)
+    keep[usable] = agreeing_doors(h_all[usable], options.door_outlier_ratio)
+    kept = [m for (_, m, _), k in zip(doors, keep) if k]
+    h = h_all[keep]
     med = float(np.median(h))
     rel2 = float(np.mean([m.relative_uncertainty ** 2 for m in kept])) / len(h)
     if len(h) >= 2:
@@ -128,9 +143,33 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
     detail = {"doors": [{"centre_sfm": [round(float(c[0]), 6), round(float(c[1]), 6)],
                          "height_sfm": round(m.height, 9), "height_m": round(m.height * factor, 4),
                          "relative_uncertainty": round(m.relative_uncertainty, 6),
-                         "top_from": m.top_from, "bottom_from": m.bottom_from, "used": bool(k)}
-                        for (c, m), k in zip(doors, keep)]}
-    return ScaleCue("door_height", factor, math.sqrt(rel2), detail)
+                         "top_from": m.top_from, "bottom_from": m.bottom_from, "used": bool(k),
+                         **({"set_aside": why} if why else {})}
+                        for (c, m, why), k in zip(doors, keep)]}
+    return ScaleCue("door_height", factor, math.sqrt(rel2), detail), ""
+
+
+def seen_through(door: np.ndarray, walls: np.ndarray, options: OrientOptions) -> tuple[int, int]:
+    """(wall points, door points) in the box a door group stands in: inside its trimmed span along
+    its plane (``DoorFrame``, less ``door_mask_line_inset`` at each end, where its jambs are), between
+    its low and high heights (``door_extent_percentile``), within ``door_through_band_fraction`` of
+    its rough height across its plane (the points' median). An opening holds no wall, so a box of
+    mostly wall points (``door_through_wall_share``) makes the group a farther surface the masks called
+    "door" because it was seen through an open doorway: a room's far wall, its points on the wall's
+    own plane among that wall's points seen directly (rotated sfm frame, sfm units)."""
+    p = options.door_extent_percentile / 100.0
+    lo, hi = np.percentile(door[:, 2], [100.0 * p, 100.0 * (1.0 - p)])
+    frame = DoorFrame.of(door, options.door_span_trim_pct)
+    inset = options.door_mask_line_inset * (frame.u1 - frame.u0)
+    leaf = float(np.median(frame.across_of(door)))
+    band = options.door_through_band_fraction * (hi - lo) / (1.0 - 2.0 * p)
+
+    def inside(pts: np.ndarray) -> int:
+        u, n = frame.along_of(pts), frame.across_of(pts)
+        return int(np.sum((u >= frame.u0 + inset) & (u <= frame.u1 - inset) & (np.abs(n - leaf) <= band)
+                          & (pts[:, 2] >= lo) & (pts[:, 2] <= hi)))
+
+    return inside(walls), inside(door)
 
 
 def agreeing_doors(heights: np.ndarray, ratio: float) -> np.ndarray:
@@ -162,6 +201,7 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
     centre, u0, u1 = frame.centre, frame.u0, frame.u1
     reach = options.door_neighbour_fraction * rough
     var = 0.0  # squared uncertainty of top and bottom, sfm units^2
+    top_seen = True
 
     wu, wn = frame.along_of(walls), frame.across_of(walls)
     # Sparse clouds leave gaps, so look higher above the door than across it.
@@ -209,7 +249,7 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
         gap = edges.top_at_least - top
         top_var += gap ** 2
         if edges.top is None:
-            top = edges.top_at_least
+            top, top_seen = edges.top_at_least, False
             top_from += ", raised to where the masks show the door going on"
         else:
             top_from += ", below where the masks show the door going on"
@@ -237,4 +277,5 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
     height = top - bottom
     if height <= 0:
         return DoorMeasure(0.0, 0.0, 0.0, top_from, bottom_from)
-    return DoorMeasure(float(height), math.sqrt(var) / height, math.sqrt(sys2) / height, top_from, bottom_from)
+    return DoorMeasure(float(height), math.sqrt(var) / height, math.sqrt(sys2) / height, top_from, bottom_from,
+                       top_seen)
