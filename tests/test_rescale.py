@@ -119,3 +119,16 @@ def test_a_door_on_a_wall_drawn_from_the_floor_line_alone_counts_too(unscaled_ru
     doors = [d["id"] for d in json.loads(ws.openings_json.read_text())["doors"] if d.get("pixel_m")]
     cue = lifted_doors(ws, OrientOptions(door_height_m=door_h), WallOptions(), OpeningOptions())
     assert doors and [d["id"] for d in cue.detail["doors"]] == doors
+
+
+def test_the_lifted_doors_replace_the_orient_cue_where_they_disagree_or_are_known_much_better():
+    from image2bim.options import OrientOptions
+    from image2bim.rescale import lifted_replaces
+
+    opts = OrientOptions()
+    assert lifted_replaces(0.012, 0.003, 0.004, opts)  # 1.2 % apart, each about 0.3 %: one is wrong
+    assert not lifted_replaces(0.002, 0.003, 0.004, opts)  # they agree and are as precise: no rerun
+    assert lifted_replaces(-0.002, 0.0028, 0.469, opts)  # they agree, but the run said 47 %
+    assert not lifted_replaces(0.0, 0.003, 0.005, opts)
+    assert lifted_replaces(float("inf"), 0.003, 1.0, opts)  # an unscaled run
+    assert not lifted_replaces(0.002, 0.003, 0.469, OrientOptions(door_lifted_precision_ratio=0.0))

@@ -164,13 +164,23 @@ def lifted_memo(ws: Workspace, orient_options: OrientOptions, walls_options: Wal
     return ((ScaleCue.from_dict(cue),) if cue and counts.get("applied") else ()), True
 
 
+def lifted_replaces(change: float, after_rel: float, before_rel: float, options: OrientOptions) -> bool:
+    """Whether the lifted doors' cue takes the orient stage's door cue's place (orient, walls and
+    openings rerun): where the scale it gives moves the run's (relative ``change``) by more than its
+    own relative error ``after_rel``, or is known much better than the run's (``before_rel``, at most
+    ``door_lifted_precision_ratio`` of it: a door read through an open doorway said 47 % where the
+    lifted doors said 0.3 %). An unscaled run (change infinite) always takes it."""
+    return not abs(change) <= after_rel or after_rel <= options.door_lifted_precision_ratio * before_rel
+
+
 def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: WallOptions,
                  openings_options: OpeningOptions, progress: Progress | None = None,
                  also: tuple[ScaleCue, ...] = ()) -> ScaleCue | None:
     """After a run's openings stage: the door-height cue measured on its lifted doors
-    (``orient.lifted``); when it moves the fused scale by more than the new scale's standard error,
-    orient (with it in place of the orient stage's own door cue, and the cues ``also``), walls and
-    openings run again. Returns the cue, or None: no door height, ``door_from_openings`` off, an
+    (``orient.lifted``); where it replaces the orient stage's own (``lifted_replaces``: it moves the
+    fused scale by more than the new scale's standard error, or is known much better), orient (with
+    it in place of the orient stage's own door cue, and the cues ``also``), walls and openings run
+    again. Returns the cue, or None: no door height, ``door_from_openings`` off, an
     openings method other than ``lift``, or no door lifted onto a wall. Recorded as stage
     ``doors_lifted`` (the cue, whether it was applied, the change) so that a resumed run skips all
     of it."""
@@ -203,11 +213,11 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     before = load_alignment(ws)
     others = [ScaleCue.from_dict(c) for c in before.cues if c.get("name") != "door_height"]
     others = [c for c in others if c.name not in {a.name for a in also}] + list(also)
-    # The orient stage's own fusion, with this cue in place of its door cue: rerun only if it moves.
+    # The orient stage's own fusion, with this cue in place of its door cue: rerun where it replaces it.
     after = fuse([replace(c, used=True, note="") for c in others] + [cue], orient_options.scale_outlier_alpha,
                  orient_options.min_scale_uncertainty)
     change = after.factor / before.scale_factor - 1.0 if before.scaled else float("inf")
-    applied = not abs(change) <= after.relative_uncertainty
+    applied = lifted_replaces(change, after.relative_uncertainty, before.relative_uncertainty, orient_options)
     if applied:
         orient.orient_and_scale(ws, orient_options, progress, tuple(also) + (cue,))
         walls.extract_walls(ws, walls_options, progress)
