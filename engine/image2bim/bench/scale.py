@@ -114,15 +114,35 @@ def scale_bench(out, kinds, seed: int = 31, images: int | None = None, variants=
                 continue
             truth = true_factor(run_dir, scene_dir)
             alignment = json.loads((run_dir / "alignment.json").read_text())
+            lifted_path = run_dir / "stages" / "doors_lifted.json"
+            lifted = json.loads(lifted_path.read_text()).get("counts") if lifted_path.exists() else None
             row["true_factor"] = truth
-            row["cues"] = [{**{k: c[k] for k in ("name", "factor", "relative_uncertainty", "used")},
-                            "true_error": c["factor"] / truth - 1.0} for c in alignment.get("cues", [])]
+            row["cues"] = cue_rows(alignment, lifted, truth)
             s = alignment["scale"]
             row["fused"] = {"name": s["method"], "factor": s["factor"], "relative_uncertainty": s["relative_uncertainty"],
                             "true_error": s["factor"] / truth - 1.0}
             row["messages"] = alignment.get("messages", [])
             rows.append(row)
     return {"rows": rows, "summary": _summary(rows)}
+
+
+def cue_rows(alignment: dict, lifted: dict | None, truth: float) -> list[dict]:
+    """A run's cues, each with its true error against ``truth`` (metres per sfm unit): those in its
+    ``alignment.json``, and the door height measured on the lifted doors (``rescale.lifted_doors``,
+    its record's counts ``lifted``) as ``door_lifted``. That is the door cue a run with the door
+    height alone ends on wherever it moves the scale by more than its error. Where it did here, it
+    is the alignment's door cue (from "openings"), and the orient stage's own is no longer there."""
+    out = []
+    for c in alignment.get("cues", []):
+        name = "door_lifted" if c["name"] == "door_height" and c.get("detail", {}).get("from") == "openings" \
+            else c["name"]
+        out.append({"name": name, **{k: c[k] for k in ("factor", "relative_uncertainty", "used")},
+                    "true_error": c["factor"] / truth - 1.0})
+    cue = (lifted or {}).get("cue")
+    if cue and not lifted.get("applied") and not any(c["name"] == "door_lifted" for c in out):
+        out.append({"name": "door_lifted", "factor": cue["factor"], "relative_uncertainty": cue["relative_uncertainty"],
+                    "used": False, "checked": True, "true_error": cue["factor"] / truth - 1.0})
+    return out
 
 
 def _summary(rows: list[dict]) -> dict:
@@ -140,7 +160,7 @@ def _summary(rows: list[dict]) -> dict:
 
 
 def format_scale_bench(report: dict) -> str:
-    head = f"{'scene':<12}{'variant':<11}{'cue':<16}{'factor':>10}{'reported %':>11}{'true err %':>11}{'err/sd':>8}  ok"
+    head = f"{'scene':<12}{'variant':<11}{'cue':<22}{'factor':>10}{'reported %':>11}{'true err %':>11}{'err/sd':>8}  ok"
     lines = ["scale cues against the true scale (each cue alone, then fused)", "", head, "-" * len(head)]
     for row in report["rows"]:
         if "error" in row:
@@ -150,8 +170,8 @@ def format_scale_bench(report: dict) -> str:
             sd = c["relative_uncertainty"]
             ratio = abs(c["true_error"]) / sd if sd > 0 else math.inf
             mark = "yes" if ratio <= 2.0 else "NO"
-            name = c["name"] + ("" if c.get("used", True) else " (dropped)")
-            lines.append(f"{row['kind']:<12}{row['variant']:<11}{name:<16}{c['factor']:>10.6g}{100 * sd:>11.3f}"
+            name = c["name"] + ("" if c.get("used", True) else " (checked)" if c.get("checked") else " (dropped)")
+            lines.append(f"{row['kind']:<12}{row['variant']:<11}{name:<22}{c['factor']:>10.6g}{100 * sd:>11.3f}"
                          f"{100 * c['true_error']:>+11.3f}{ratio:>8.2f}  {mark}")
     lines += ["", f"{'cue':<16}{'runs':>5}{'within 2 sd':>13}{'max |err| %':>13}{'rms err %':>11}"]
     for name, e in report["summary"].items():
