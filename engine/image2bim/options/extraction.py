@@ -248,12 +248,13 @@ class OrientOptions:
     """A door is an opening in its wall: the box its points span (inside the trimmed span, between
     their low and high heights, within this fraction of its rough height across its plane) holds no
     wall (``doors.seen_through``). Not in the paper."""
-    door_through_wall_share: float = 0.8
+    door_through_wall_share: float = 0.85
     """A door group whose box holds more than this share of wall points (of its wall and door points
     there) is a farther surface seen through an open doorway, which the masks call "door", and is not
-    measured: an unseen apartment's cue was 24 % off that way, saying 6 %. Its far walls held 90-99 %
-    wall there; a real door under mask noise 0.2 up to 74 % (its leaf's points called wall). Not in
-    the paper."""
+    measured: an unseen apartment's cue was 24 % off that way, saying 6 %. On 60 rendered runs such far
+    walls held 0.90-0.99 wall there, real doors under mask noise 0.2 up to 0.81 (their leaves' points
+    called wall, some by every view). A real door set aside costs little: the doors lifted onto the
+    walls measure it again (``door_from_openings``). Not in the paper."""
     seed: int = 0
     """Seed of the normal-point sample."""
 
