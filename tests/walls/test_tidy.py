@@ -104,6 +104,26 @@ def test_a_plan_with_other_free_ends_or_an_end_off_the_line_stays_open():
     assert close_last_gap(walls + [across], WallOptions()) == walls + [across]
 
 
+def test_a_plan_with_one_free_end_has_the_wall_whose_line_it_lies_on_go_on_to_it():
+    """Two rooms side by side, the outer wall along y = 0 found only from x = 0 to the partition's
+    foot at x = 4 (no floor line with the paper's palette): the one free end, the right wall's foot
+    at (7, 0), lies on that wall's line 3 m ahead. The outer wall goes on to it, and the partition's
+    corner becomes a T-junction (seed 119's apartment: IoU 0.74 -> 0.99)."""
+    from image2bim.walls.tidy import close_last_gap
+
+    walls = [wall("w0", (0.0, 0.0), (4.0, 0.0)), wall("w1", (7.0, 0.004), (7.0, 5.0)),
+             wall("w2", (7.0, 5.0), (0.0, 5.0)), wall("w3", (0.0, 5.0), (0.0, 0.0)),
+             wall("w4", (4.0, 5.0), (4.0, 0.0))]
+    assert close_corners(walls, WallOptions()) == walls  # 3 m: past the reach
+    out = {w.id: w for w in close_last_gap(walls, WallOptions())}
+    assert np.allclose(out["w0"].start, (0.0, 0.0)) and np.allclose(out["w0"].end, (7.0, 0.0))
+    assert np.allclose(out["w1"].start, (7.0, 0.0)) and out["w4"] == walls[4]
+    # A free end that lies on no wall's line ahead (a stub standing in a room) leaves the plan as it is.
+    closed = [wall("w0", (0.0, 0.0), (7.0, 0.0)), wall("w1", (7.0, 0.0), (7.0, 5.0)), *walls[2:4]]
+    stub = wall("stub", (3.0, 5.0), (3.0, 3.5))
+    assert close_last_gap(closed + [stub], WallOptions()) == closed + [stub]
+
+
 def test_walls_are_numbered_from_the_plans_bottom_counter_clockwise_whichever_way_a_hair_tips_them():
     """A rectangle's side walls have their middles exactly level with the plan's middle: a
     millimetre up or down must not renumber the walls (the count used to start at -x)."""

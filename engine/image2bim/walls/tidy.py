@@ -157,10 +157,16 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
 
 
 def close_last_gap(walls: list[Wall], options: WallOptions) -> list[Wall]:
-    """Close a plan that is closed but for one corner: when exactly two wall ends in the whole plan
-    are free (farther than ``corner_snap_m`` from every other wall) and one of them lies on the other
-    wall's line ahead of it (within ``corner_on_line_m``), that wall goes on to it, however far,
-    crossing nothing.
+    """Close a plan that is closed but for one gap, however far, crossing nothing.
+
+    - Exactly two wall ends in the whole plan are free (farther than ``corner_snap_m`` from every
+      other wall), and one of them lies on the other wall's line ahead of it (within
+      ``corner_on_line_m``): that wall goes on to it.
+    - Exactly one end is free, and it lies on the line of a wall not parallel to it, ahead of an end
+      of that wall: that wall goes on to it (the end it leaves, another wall's corner, becomes a
+      T-junction). A through wall the points found only to the junction of a partition: seed 119's
+      apartment with the paper's palette (no floor class, so no floor line) lost 3.1 m of its outer
+      wall past a partition's foot, and with it a room (IoU 0.74).
 
     ``close_corners`` caps such a move at ``corner_extend_m``, or at the moving wall's own length,
     since a wall end on another wall's line can be chance. With every other end of the plan joined,
@@ -171,6 +177,8 @@ def close_last_gap(walls: list[Wall], options: WallOptions) -> list[Wall]:
     free = [(i, which) for i, which in ends
             if all(_distance_to(end_of(walls[i], which)[0], w) > options.corner_snap_m
                    for k, w in enumerate(walls) if k != i)]
+    if len(free) == 1:
+        return _extend_to_last_end(walls, free[0], options)
     if len(free) != 2 or free[0][0] == free[1][0]:
         return walls
     sin_min = math.sin(math.radians(options.snap_min_angle_deg))
@@ -186,6 +194,29 @@ def close_last_gap(walls: list[Wall], options: WallOptions) -> list[Wall]:
             out[i], out[j] = replace_end(walls[i], a, meet), replace_end(walls[j], b, meet)
             return out
     return walls
+
+
+def _extend_to_last_end(walls: list[Wall], last: tuple[int, str], options: WallOptions) -> list[Wall]:
+    """``close_last_gap`` with one free end ``last`` (wall index, which end): the nearest wall end
+    whose line it lies on, ahead, goes on to it, crossing nothing; both ends meet on that line."""
+    sin_min = math.sin(math.radians(options.snap_min_angle_deg))
+    j, b = last
+    q, e = end_of(walls[j], b)
+    best = None
+    for i, a in ((i, a) for i in range(len(walls)) if i != j for a in ("start", "end")):
+        p, d = end_of(walls[i], a)
+        if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+            continue
+        t, off = float((q - p) @ d), abs(float((q - p)[0] * d[1] - (q - p)[1] * d[0]))
+        if t > options.corner_snap_m and off <= options.corner_on_line_m and (best is None or t < best[0]) \
+                and not crosses(p, p + t * d, walls, {i, j}):
+            best = (t, i, a, p + t * d)
+    if best is None:
+        return walls
+    _, i, a, meet = best
+    out = list(walls)
+    out[i], out[j] = replace_end(walls[i], a, meet), replace_end(walls[j], b, meet)
+    return out
 
 
 def _distance_to(p: np.ndarray, w: Wall) -> float:
