@@ -132,3 +132,8 @@ def test_the_lifted_doors_replace_the_orient_cue_where_they_disagree_or_are_know
     assert not lifted_replaces(0.0, 0.003, 0.005, opts)
     assert lifted_replaces(float("inf"), 0.003, 1.0, opts)  # an unscaled run
     assert not lifted_replaces(0.002, 0.003, 0.469, OrientOptions(door_lifted_precision_ratio=0.0))
+    # They agree, the lifted doors are three where the orient stage used one, and not much less precise.
+    assert lifted_replaces(0.0058, 0.0060, 0.0049, opts, more_doors=True)
+    assert not lifted_replaces(0.0058, 0.0060, 0.0049, opts, more_doors=False)
+    # More doors, but one of them false (a window's reflection called door): 91 % against 0.1 %.
+    assert not lifted_replaces(0.71, 0.91, 0.001, opts, more_doors=True)

@@ -164,13 +164,23 @@ def lifted_memo(ws: Workspace, orient_options: OrientOptions, walls_options: Wal
     return ((ScaleCue.from_dict(cue),) if cue and counts.get("applied") else ()), True
 
 
-def lifted_replaces(change: float, after_rel: float, before_rel: float, options: OrientOptions) -> bool:
+def lifted_replaces(change: float, after_rel: float, before_rel: float, options: OrientOptions,
+                    more_doors: bool = False) -> bool:
     """Whether the lifted doors' cue takes the orient stage's door cue's place (orient, walls and
-    openings rerun): where the scale it gives moves the run's (relative ``change``) by more than its
-    own relative error ``after_rel``, or is known much better than the run's (``before_rel``, at most
-    ``door_lifted_precision_ratio`` of it: a door read through an open doorway said 47 % where the
-    lifted doors said 0.3 %). An unscaled run (change infinite) always takes it."""
-    return not abs(change) <= after_rel or after_rel <= options.door_lifted_precision_ratio * before_rel
+    openings rerun). With r = ``door_lifted_precision_ratio``: where the scale it gives moves the
+    run's (relative ``change``) by more than its own relative error ``after_rel``; or is known much
+    better than the run's (``before_rel``), at most r of it (a door read through an open doorway said
+    47 % where the lifted doors said 0.3 %); or rests on ``more_doors`` than the orient stage's cue
+    used and is not much worse, at most 1 / r of it (one door's cue has no spread over doors in its
+    error: an unseen apartment's one door was 1.0 % off saying 0.5 %, its three lifted doors 0.4 %).
+    An unscaled run (change infinite) always takes it."""
+    ratio = options.door_lifted_precision_ratio
+    return (not abs(change) <= after_rel or after_rel <= ratio * before_rel
+            or (more_doors and ratio > 0 and after_rel <= before_rel / ratio))
+
+
+def _doors_used(cue: dict) -> int:
+    return sum(bool(d.get("used")) for d in cue.get("detail", {}).get("doors", []))
 
 
 def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: WallOptions,
@@ -217,7 +227,9 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     after = fuse([replace(c, used=True, note="") for c in others] + [cue], orient_options.scale_outlier_alpha,
                  orient_options.min_scale_uncertainty)
     change = after.factor / before.scale_factor - 1.0 if before.scaled else float("inf")
-    applied = lifted_replaces(change, after.relative_uncertainty, before.relative_uncertainty, orient_options)
+    own = next((c for c in before.cues if c.get("name") == "door_height"), {})
+    applied = lifted_replaces(change, after.relative_uncertainty, before.relative_uncertainty, orient_options,
+                              _doors_used(cue.to_dict()) > _doors_used(own))
     if applied:
         orient.orient_and_scale(ws, orient_options, progress, tuple(also) + (cue,))
         walls.extract_walls(ws, walls_options, progress)

@@ -193,8 +193,10 @@ class OrientOptions:
     door_lifted_precision_ratio: float = 0.5
     """The lifted doors' cue also takes the place of this stage's door cue where the two agree but the
     scale it gives has at most this share of the run's error (a door the orient stage read through an
-    open doorway said 47 % where the lifted doors said 0.3 %). Where both are about as precise, the
-    rerun is skipped: on 49 rendered runs neither was the closer one more often (25 to 24)."""
+    open doorway said 47 % where the lifted doors said 0.3 %), or where it rests on more doors and
+    has at most 1 / this of the run's error (``rescale.lifted_replaces``). Where both rest on as
+    many doors and are about as precise, the rerun is skipped: on 49 rendered runs neither was the
+    closer one more often (25 to 24)."""
     door_from_masks: bool = True
     """Read each door's top edge off the label masks (lines on its wall face projected into every
     view) where they show it; the bottom is the floor in front (the masks' lower edge only without
