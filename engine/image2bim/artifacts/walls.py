@@ -5,7 +5,7 @@
       "plane": [a, b, c, d], "thickness": t (optional), "sources": ["points", "floor_line",
       "ceiling_line"] (what measured it), "views": n (views whose masks showed its foot or head),
       "offset_se": metres (the face line's standard error across it), "height_from": "ceiling_line" |
-      "ceiling" | "points" | "sky" | "wall_top" (optional)}, ...],
+      "ceiling" | "points" | "sky" | "wall_top" | "ceiling_lines" (optional)}, ...],
      "dropped": [{"start": [x, y], "end": [x, y], "reason": "..."}, ...],
      "fusion": [{"wall": id, ...}, ...] (optional: walls measured by points and masks, which won and why)}
 
@@ -50,7 +50,8 @@ class Wall:
     height_from: str | None = None
     """Where the top came from: ``ceiling_line``, ``ceiling`` (the ceiling plane or the ceiling points
     beside it), ``points``, ``sky`` (the wall's top edge against the background in the masks: an
-    exterior wall), ``wall_top`` (the highest wall pixels seen: a lower bound)."""
+    exterior wall), ``wall_top`` (the highest wall pixels seen: a lower bound), ``ceiling_lines`` (the
+    ceiling lines of the other walls of its storey, ``walls.measure.shared_ceiling``)."""
 
     @property
     def length(self) -> float:

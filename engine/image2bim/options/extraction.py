@@ -320,6 +320,10 @@ class WallOptions:
     level_snap_m: float = 0.3
     """A wall's base (top) within this of the floor (ceiling) next to it moves there, metres (not in
     the paper, which takes min/max z: sparse points rarely reach a wall's foot or head; 0: off)."""
+    shared_ceiling_min_walls: int = 2
+    """A wall whose top came from its points or is a lower bound is raised to its storey's ceiling
+    where at least this many walls of the storey had their tops from the masks' ceiling lines and
+    agree within ``level_snap_m`` (``measure.shared_ceiling``; 0: off). Not in the paper."""
     level_search_m: float = 1.0
     """Floor and ceiling points within this of a wall's face line in plan give its levels, metres."""
     level_min_points: int = 10

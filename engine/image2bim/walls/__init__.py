@@ -91,7 +91,7 @@ from .faces import clean, drop_shadows, find_faces, merge_duplicates, merge_reli
 from .fuse import fuse_walls
 from .layout import axis_angle, pair_faces, remove_crossings, snap_directions
 from .lines import boundary_walls, sky_tops
-from .measure import to_levels, to_wall
+from .measure import shared_ceiling, to_levels, to_wall
 from .sides import face_cameras
 from .tidy import close_corners, close_last_gap, join_collinear, ordered
 
@@ -140,7 +140,7 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
         lines, line_dropped, line_counts = boundary_walls(pieces, heads, views, floor_z, ceiling_z, directions,
                                                           options)
         walls, fusion = fuse_walls(walls, lines, wall.points, options)
-        walls = sky_tops(walls, views, heads, options)
+        walls = shared_ceiling(sky_tops(walls, views, heads, options), options)
         dropped += line_dropped
         line_counts["floor_z"] = round(float(floor_z), 4)
         line_counts["seconds"] = round(time.perf_counter() - t1, 4)

@@ -90,3 +90,29 @@ def walk(end: float, beyond: np.ndarray, step: float) -> float:
             break
         end = float(v)
     return end
+
+
+def shared_ceiling(walls: list[Wall], options: WallOptions) -> list[Wall]:
+    """Each wall whose top came from its own points or is a lower bound (``height_from`` "points",
+    "wall_top") raised to the ceiling the masks' ceiling lines show on the other walls of its storey
+    (``height_from`` "ceiling_lines"); the others as they are.
+
+    The storey's walls are those whose base lies within ``level_snap_m`` of this one's; it takes the
+    median top of those whose top a ceiling line gave, when at least ``shared_ceiling_min_walls`` of
+    them agree within ``level_snap_m`` (a flat ceiling; a sloping one leaves every wall its own), and
+    only to raise it: a room's walls meet one ceiling, and a wall's highest points, or the highest
+    wall pixels the photos show, stop short of it, never above (seed 130's L-room under mask noise
+    0.2: one wall with no ceiling line of its own stood 0.41 m short of its 2.97 m).
+    """
+    heads = [w for w in walls if w.height_from == "ceiling_line"]
+    if options.shared_ceiling_min_walls <= 0 or len(heads) < options.shared_ceiling_min_walls:
+        return walls
+    out = []
+    for w in walls:
+        tops = [h.base_z + h.height for h in heads if abs(h.base_z - w.base_z) <= options.level_snap_m]
+        top = float(np.median(tops)) if tops else 0.0
+        if w.height_from in ("points", "wall_top") and len(tops) >= options.shared_ceiling_min_walls \
+                and max(tops) - min(tops) <= options.level_snap_m and top > w.base_z + w.height:
+            w = replace(w, height=top - w.base_z, height_from="ceiling_lines")
+        out.append(w)
+    return out
