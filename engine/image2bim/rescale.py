@@ -192,8 +192,8 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     it in place of the orient stage's own door cue, and the cues ``also``), walls and openings run
     again. Returns the cue, or None: no door height, ``door_from_openings`` off, an
     openings method other than ``lift``, or no door lifted onto a wall. Recorded as stage
-    ``doors_lifted`` (the cue, whether it was applied, the change) so that a resumed run skips all
-    of it."""
+    ``doors_lifted`` (the cue, whether it was applied, the change, the orient stage's door cue it
+    replaced) so that a resumed run skips all of it."""
     from .artifacts.openings import load_openings
     from .orient.lifted import lifted_door_cue
     from .stages import record_stage
@@ -227,14 +227,18 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     after = fuse([replace(c, used=True, note="") for c in others] + [cue], orient_options.scale_outlier_alpha,
                  orient_options.min_scale_uncertainty)
     change = after.factor / before.scale_factor - 1.0 if before.scaled else float("inf")
-    own = next((c for c in before.cues if c.get("name") == "door_height"), {})
+    # The run's scale errors compared, not the two door cues': where other cues hold the scale, a door
+    # cue's own error says little (the houses' lifted doors said 1.2-1.5 % against the orient stage's
+    # 3-4.4 %, and were the farther off: taking them cost IoU 0.999 -> 0.989 beside the GPS).
+    own = next((c for c in before.cues if c.get("name") == "door_height"), None)
     applied = lifted_replaces(change, after.relative_uncertainty, before.relative_uncertainty, orient_options,
-                              _doors_used(cue.to_dict()) > _doors_used(own))
+                              _doors_used(cue.to_dict()) > _doors_used(own or {}))
     if applied:
         orient.orient_and_scale(ws, orient_options, progress, tuple(also) + (cue,))
         walls.extract_walls(ws, walls_options, progress)
         openings.extract_openings(ws, openings_options, progress)
     record_stage(ws, LIFTED, stamp, [ws.alignment_json], time.perf_counter() - t0,
                  {"cue": cue.to_dict(), "applied": applied,
-                  "change_pct": round(100 * change, 4) if math.isfinite(change) else None})
+                  "change_pct": round(100 * change, 4) if math.isfinite(change) else None,
+                  **({"replaced": own} if applied and own else {})})
     return cue

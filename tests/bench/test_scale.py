@@ -18,10 +18,13 @@ def test_the_lifted_door_cue_is_a_row_of_its_own_whether_applied_or_only_checked
     assert [(r["name"], r["used"]) for r in rows] == [("door_height", False), ("marker", True), ("door_lifted", False)]
     assert rows[0]["true_error"] == pytest.approx(0.670 / 0.878 - 1)
     assert rows[2]["true_error"] == pytest.approx(0.8773 / 0.878 - 1) and rows[2]["checked"]
-    # Applied: the alignment's door cue is the lifted one, named so, and not listed twice.
+    # Applied: the alignment's door cue is the lifted one, named so, and not listed twice; the orient
+    # stage's, which it replaced, is the record's.
     applied = {"cues": [_cue("door_height", 0.8773, 0.0028, **{"from": "openings"})]}
-    rows = cue_rows(applied, {**lifted, "applied": True}, truth=0.8780)
-    assert [r["name"] for r in rows] == ["door_lifted"]
+    rows = cue_rows(applied, {**lifted, "applied": True, "replaced": _cue("door_height", 0.670, 0.063)}, truth=0.8780)
+    assert [(r["name"], r["used"]) for r in rows] == [("door_height", False), ("door_lifted", True)]
+    assert rows[0]["replaced"] and rows[0]["true_error"] == pytest.approx(0.670 / 0.878 - 1)
+    assert [r["name"] for r in cue_rows(applied, {**lifted, "applied": True}, 0.878)] == ["door_lifted"]
     # No lifted record (no door height, or another openings method): the alignment's cues alone.
     assert [r["name"] for r in cue_rows(alignment, None, 0.878)] == ["door_height", "marker"]
 

@@ -129,15 +129,20 @@ def scale_bench(out, kinds, seed: int = 31, images: int | None = None, variants=
 def cue_rows(alignment: dict, lifted: dict | None, truth: float) -> list[dict]:
     """A run's cues, each with its true error against ``truth`` (metres per sfm unit): those in its
     ``alignment.json``, and the door height measured on the lifted doors (``rescale.lifted_doors``,
-    its record's counts ``lifted``) as ``door_lifted``. That is the door cue a run with the door
-    height alone ends on wherever it moves the scale by more than its error. Where it did here, it
-    is the alignment's door cue (from "openings"), and the orient stage's own is no longer there."""
+    its record's counts ``lifted``) as ``door_lifted``: the door cue a run with the door height
+    alone ends on wherever it replaces the orient stage's (``rescale.lifted_replaces``). Where it
+    did here, it is the alignment's door cue (from "openings"), and the orient stage's own is the
+    record's ``replaced``, listed as not used."""
     out = []
     for c in alignment.get("cues", []):
         name = "door_lifted" if c["name"] == "door_height" and c.get("detail", {}).get("from") == "openings" \
             else c["name"]
         out.append({"name": name, **{k: c[k] for k in ("factor", "relative_uncertainty", "used")},
                     "true_error": c["factor"] / truth - 1.0})
+    replaced = (lifted or {}).get("replaced")
+    if replaced and not any(c["name"] == "door_height" for c in out):
+        out.insert(0, {"name": "door_height", **{k: replaced[k] for k in ("factor", "relative_uncertainty")},
+                       "used": False, "replaced": True, "true_error": replaced["factor"] / truth - 1.0})
     cue = (lifted or {}).get("cue")
     if cue and not lifted.get("applied") and not any(c["name"] == "door_lifted" for c in out):
         out.append({"name": "door_lifted", "factor": cue["factor"], "relative_uncertainty": cue["relative_uncertainty"],
@@ -170,7 +175,8 @@ def format_scale_bench(report: dict) -> str:
             sd = c["relative_uncertainty"]
             ratio = abs(c["true_error"]) / sd if sd > 0 else math.inf
             mark = "yes" if ratio <= 2.0 else "NO"
-            name = c["name"] + ("" if c.get("used", True) else " (checked)" if c.get("checked") else " (dropped)")
+            name = c["name"] + ("" if c.get("used", True) else " (checked)" if c.get("checked")
+                                else " (replaced)" if c.get("replaced") else " (dropped)")
             lines.append(f"{row['kind']:<12}{row['variant']:<11}{name:<22}{c['factor']:>10.6g}{100 * sd:>11.3f}"
                          f"{100 * c['true_error']:>+11.3f}{ratio:>8.2f}  {mark}")
     lines += ["", f"{'cue':<16}{'runs':>5}{'within 2 sd':>13}{'max |err| %':>13}{'rms err %':>11}"]
