@@ -441,3 +441,24 @@ def test_a_sliver_the_border_cut_measures_only_its_far_side_in_every_view():
                                   np.array([140, 0, 13, rows, 13 * rows]), OpeningOptions(), int(side))
             assert rect.valid.tolist() == expect, (view.name, rows)
     assert seen == 13
+
+
+def test_an_opening_whose_edges_the_views_put_the_wrong_way_round_is_dropped_not_written():
+    """Each edge comes from the views that measured it. Two partial views that saw different parts,
+    one its left edge at u = 2.00 and the other its right edge at u = 1.96 (a blob of a noisy mask
+    beside a door), made a door -0.04 m wide, and its bim.json failed the schema (seed 137's
+    apartment, mask noise 0.2). It is dropped with why."""
+    from image2bim.openings.lift import Rect, _opening
+    from image2bim.openings.wall_face import WallFace
+
+    wall = WallFace.from_dict({"id": "w0", "start": [0, 0], "end": [6, 0], "normal": [0, -1],
+                               "base_z": 0, "height": 2.6})
+    left_only = Rect(0, "door", 0, np.array([2.00, 2.60, 0.0, 2.05]), np.array([1, 0, 1, 1], bool), 6000)
+    right_only = Rect(1, "door", 0, np.array([1.40, 1.96, 0.0, 2.05]), np.array([0, 1, 1, 1], bool), 6000)
+    opts = OpeningOptions(min_views=2)
+    found, why = _opening([wall], 0, "door", [left_only, right_only], [], None, opts)
+    assert found is None and why["reason"].startswith("its edges cross (width -0.040 m, height 2.050 m)")
+    # The right edge where a door's should be: a door 1.20 m wide.
+    right_far = Rect(1, "door", 0, np.array([2.60, 3.20, 0.0, 2.05]), np.array([0, 1, 1, 1], bool), 6000)
+    found, why = _opening([wall], 0, "door", [left_only, right_far], [], None, opts)
+    assert why is None and found.box[1] - found.box[0] == pytest.approx(1.20)

@@ -192,6 +192,13 @@ def _opening(walls, wi, kind, group: list[Rect], seen_views, cloud, options) -> 
 
     if len(support) < options.min_views:
         return drop(f"seen in {len(support)} view(s), min_views is {options.min_views}")
+    # Each edge comes from the views that measured it; views that each saw a different part (a partial
+    # view and a blob of a noisy mask beside it) can put the left edge right of the right one. Seed
+    # 137's apartment under mask noise 0.2 wrote a door 0.04 m wide the other way round, and its
+    # bim.json failed the schema: no model at all.
+    if box[1] <= box[0] or box[3] <= box[2]:
+        return drop(f"its edges cross (width {box[1] - box[0]:.3f} m, height {box[3] - box[2]:.3f} m): "
+                    "the views that measured them saw different parts")
     # Lifted onto wall wi's face, the opening is at distance 0 from it; only its extent can fail.
     if not wall.within_extent(np.array([0.5 * (box[0] + box[1])]), np.array([0.5 * (box[2] + box[3])]),
                               options.wall_extent_margin_m)[0]:
