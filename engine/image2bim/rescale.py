@@ -172,15 +172,17 @@ def lifted_replaces(change: float, after_rel: float, before_rel: float, options:
     better than the run's (``before_rel``), at most r of it (a door read through an open doorway said
     47 % where the lifted doors said 0.3 %); or rests on ``more_doors`` than the orient stage's cue
     used and is not much worse, at most 1 / r of it (one door's cue has no spread over doors in its
-    error: an unseen apartment's one door was 1.0 % off saying 0.5 %, its three lifted doors 0.4 %).
+    error: seed 115's noisy apartment's one door was 1.0 % off saying 0.5 %, its three lifted doors
+    0.4 %).
     An unscaled run (change infinite) always takes it."""
     ratio = options.door_lifted_precision_ratio
     return (not abs(change) <= after_rel or after_rel <= ratio * before_rel
             or (more_doors and ratio > 0 and after_rel <= before_rel / ratio))
 
 
-def _doors_used(cue: dict) -> int:
-    return sum(bool(d.get("used")) for d in cue.get("detail", {}).get("doors", []))
+def _doors_used(detail: dict) -> int:
+    """How many of a door cue's doors (its ``detail``) it used."""
+    return sum(bool(d.get("used")) for d in detail.get("doors", []))
 
 
 def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: WallOptions,
@@ -212,15 +214,14 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     hosts = {w.id: w for w in load_walls(ws)}
     doors = [d for d in load_openings(ws).doors if d.get("host_wall_id") in hosts]
     bases = {d.get("id"): hosts[d["host_wall_id"]].base_z for d in doors}
-    cue = lifted_door_cue(doors, load_alignment(ws).scale_factor, orient_options.door_height_m, orient_options,
-                          bases)
+    before = load_alignment(ws)
+    cue = lifted_door_cue(doors, before.scale_factor, orient_options.door_height_m, orient_options, bases)
     if cue is None:
         record_stage(ws, LIFTED, stamp, [ws.alignment_json], time.perf_counter() - t0,
                      {"cue": None, "applied": False, "change_pct": None})
         return None
     from .orient.cues import fuse
 
-    before = load_alignment(ws)
     others = [ScaleCue.from_dict(c) for c in before.cues if c.get("name") != "door_height"]
     others = [c for c in others if c.name not in {a.name for a in also}] + list(also)
     # The orient stage's own fusion, with this cue in place of its door cue: rerun where it replaces it.
@@ -232,7 +233,7 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     # 3-4.4 %, and were the farther off: taking them cost IoU 0.999 -> 0.989 beside the GPS).
     own = next((c for c in before.cues if c.get("name") == "door_height"), None)
     applied = lifted_replaces(change, after.relative_uncertainty, before.relative_uncertainty, orient_options,
-                              _doors_used(cue.to_dict()) > _doors_used(own or {}))
+                              _doors_used(cue.detail) > _doors_used((own or {}).get("detail", {})))
     if applied:
         orient.orient_and_scale(ws, orient_options, progress, tuple(also) + (cue,))
         walls.extract_walls(ws, walls_options, progress)

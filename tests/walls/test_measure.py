@@ -42,4 +42,6 @@ def test_the_shared_ceiling_only_raises_and_needs_a_flat_ceiling_on_two_walls_of
     # A top from the ceiling plane or a sky edge is measured: it stays; and 0 turns the rule off.
     measured = _wall("w2", 2.20, "ceiling")
     assert shared_ceiling(room + [measured], WallOptions())[2] == measured
+    sky = _wall("w2", 2.20, "sky")
+    assert shared_ceiling(room + [sky], WallOptions())[2] == sky
     assert shared_ceiling(room + [short], WallOptions(shared_ceiling_min_walls=0))[2] == short

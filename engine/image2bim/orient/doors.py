@@ -119,11 +119,7 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
             continue
         m = one_door(member, walls, floor, floor_z, options, edges)
         if m.height > 0:
-            n_wall, n_door = seen_through(member, walls, options)
-            why = (f"seen through an open doorway ({n_wall} wall points where it stands, {n_door} door points)"
-                   if n_wall > options.door_through_wall_share * (n_wall + n_door)
-                   else "" if m.top_seen else "no photo shows its top (a lower bound)")
-            doors.append((member[:, :2].mean(axis=0), m, why))
+            doors.append((member[:, :2].mean(axis=0), m, _set_aside(member, walls, m, options)))
     if not doors:
         return none
     if all(why for _, _, why in doors):
@@ -147,6 +143,14 @@ def door_cue(pts_r: np.ndarray, labels: np.ndarray, floor_z: float | None, door_
                          **({"set_aside": why} if why else {})}
                         for (c, m, why), k in zip(doors, keep)]}
     return ScaleCue("door_height", factor, math.sqrt(rel2), detail), ""
+
+
+def _set_aside(door: np.ndarray, walls: np.ndarray, m: DoorMeasure, options: OrientOptions) -> str:
+    """Why the door group ``door``, measured as ``m``, is no measure of a door's height; "" when it is."""
+    n_wall, n_door = seen_through(door, walls, options)
+    if n_wall > options.door_through_wall_share * (n_wall + n_door):
+        return f"seen through an open doorway ({n_wall} wall points where it stands, {n_door} door points)"
+    return "" if m.top_seen else "no photo shows its top (a lower bound)"
 
 
 def seen_through(door: np.ndarray, walls: np.ndarray, options: OrientOptions) -> tuple[int, int]:

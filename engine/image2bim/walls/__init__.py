@@ -45,8 +45,9 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
    by at most its own length; an end whose line runs into such a corner goes on to it; an end left
    over moves onto a wall it nearly touches (T-junction, ``corner_snap_m``); pieces of one face line
    at most ``max_gap_m`` apart are joined; a plan whose only two free ends are one corner's (one end
-   on the other wall's line) is closed there, however far; last, where two walls still cross, the
-   one that overshoots is trimmed, else the weaker dropped.
+   on the other wall's line) is closed there, however far, and one whose only free end lies on a
+   wall's line ahead of that wall's end has that wall go on to it; last, where two walls still
+   cross, the one that overshoots is trimmed, else the weaker dropped.
    What was dropped is listed in walls.json with the reason.
 
 Blank walls (issue 14): before step 7, where the views have label masks (``boundaries``), the walls'
@@ -57,6 +58,8 @@ fused with the point faces (``fuse.py``: inverse variance on the offset, or the 
 they disagree, recorded in walls.json's ``fusion``); a wall the points missed is added from the masks.
 A wall whose top came from its points (no ceiling beside it: an exterior wall) is raised to its top
 edge against the background in the masks, seen in ``sky_min_views`` views (``lines.sky_tops``).
+A wall whose top is still its points' or a lower bound, in a storey whose other walls' ceiling lines
+show one flat ceiling, rises to it (``measure.shared_ceiling``).
 Each wall lists its ``sources`` (points, floor_line, ceiling_line), ``views`` and ``offset_se``. The
 floor is its points' median height, else z = 0 (orient's: the walls' foot in the masks, else the
 lowest wall points), else ``camera_height_m`` below the cameras.

@@ -26,6 +26,24 @@ def end_of(w: Wall, which: str) -> tuple[np.ndarray, np.ndarray]:
     return p, (p - q) / np.linalg.norm(p - q)
 
 
+def _parallel(d: np.ndarray, e: np.ndarray, sin_min: float) -> bool:
+    """Whether two unit plan directions are parallel within the angle whose sine is ``sin_min``."""
+    return abs(d[0] * e[1] - d[1] * e[0]) < sin_min
+
+
+def _along_and_off(p: np.ndarray, d: np.ndarray, q: np.ndarray) -> tuple[float, float]:
+    """How far the point ``q`` lies along the ray from ``p`` in the unit direction ``d``, and how far
+    off the ray's line (plan metres)."""
+    return float((q - p) @ d), abs(float((q - p)[0] * d[1] - (q - p)[1] * d[0]))
+
+
+def _meet(walls: list[Wall], i: int, a: str, j: int, b: str, meet) -> list[Wall]:
+    """The plan with wall ``i``'s end ``a`` and wall ``j``'s end ``b`` both moved to ``meet``."""
+    out = list(walls)
+    out[i], out[j] = replace_end(walls[i], a, meet), replace_end(walls[j], b, meet)
+    return out
+
+
 def crosses(a, b, walls: list[Wall], skip: set) -> bool:
     """True when the plan segment a-b properly crosses a wall's face line (other than ``skip``)."""
     for k, w in enumerate(walls):
@@ -66,7 +84,7 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
             if j == i:
                 continue
             q, e = end_of(walls[j], b)
-            if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+            if _parallel(d, e, sin_min):
                 continue
             meet = line_intersection(p, d, q, e)
             ti, tj = float((meet - p) @ d), float((meet - q) @ e)
@@ -100,9 +118,9 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
             if j == i or (j, b) in done:
                 continue
             q, e = end_of(new[j], b)
-            if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+            if _parallel(d, e, sin_min):
                 continue
-            t, off = float((q - p) @ d), abs(float((q - p)[0] * d[1] - (q - p)[1] * d[0]))
+            t, off = _along_and_off(p, d, q)
             if reach < t <= new[i].length and off <= options.corner_on_line_m:
                 ahead.append((t, j, b))
         if not ahead:
@@ -142,7 +160,7 @@ def close_corners(walls: list[Wall], options: WallOptions) -> list[Wall]:
             # against the far side of the wall it abuts).
             b0, e = back_line(o, p)
             b1 = b0 + e * o.length
-            if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+            if _parallel(d, e, sin_min):
                 continue
             meet = line_intersection(p, d, b0, e)
             r = float(np.clip((meet - b0) @ e, 0.0, np.linalg.norm(b1 - b0)))
@@ -185,14 +203,11 @@ def close_last_gap(walls: list[Wall], options: WallOptions) -> list[Wall]:
     for (i, a), (j, b) in (free, free[::-1]):
         p, d = end_of(walls[i], a)
         q, e = end_of(walls[j], b)
-        if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+        if _parallel(d, e, sin_min):
             return walls
-        t, off = float((q - p) @ d), abs(float((q - p)[0] * d[1] - (q - p)[1] * d[0]))
+        t, off = _along_and_off(p, d, q)
         if t > 0 and off <= options.corner_on_line_m and not crosses(p, p + t * d, walls, {i, j}):
-            meet = p + t * d
-            out = list(walls)
-            out[i], out[j] = replace_end(walls[i], a, meet), replace_end(walls[j], b, meet)
-            return out
+            return _meet(walls, i, a, j, b, p + t * d)
     return walls
 
 
@@ -205,18 +220,16 @@ def _extend_to_last_end(walls: list[Wall], last: tuple[int, str], options: WallO
     best = None
     for i, a in ((i, a) for i in range(len(walls)) if i != j for a in ("start", "end")):
         p, d = end_of(walls[i], a)
-        if abs(d[0] * e[1] - d[1] * e[0]) < sin_min:
+        if _parallel(d, e, sin_min):
             continue
-        t, off = float((q - p) @ d), abs(float((q - p)[0] * d[1] - (q - p)[1] * d[0]))
+        t, off = _along_and_off(p, d, q)
         if t > options.corner_snap_m and off <= options.corner_on_line_m and (best is None or t < best[0]) \
                 and not crosses(p, p + t * d, walls, {i, j}):
             best = (t, i, a, p + t * d)
     if best is None:
         return walls
     _, i, a, meet = best
-    out = list(walls)
-    out[i], out[j] = replace_end(walls[i], a, meet), replace_end(walls[j], b, meet)
-    return out
+    return _meet(walls, i, a, j, b, meet)
 
 
 def _distance_to(p: np.ndarray, w: Wall) -> float:
