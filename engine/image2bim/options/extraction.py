@@ -253,10 +253,11 @@ class OrientOptions:
     door_through_wall_share: float = 0.85
     """A door group whose box holds more than this share of wall points (of its wall and door points
     there) is a farther surface seen through an open doorway, which the masks call "door", and is not
-    measured: an unseen apartment's cue was 24 % off that way, saying 6 %. On 60 rendered runs such far
-    walls held 0.90-0.99 wall there, real doors under mask noise 0.2 up to 0.81 (their leaves' points
-    called wall, some by every view). A real door set aside costs little: the doors lifted onto the
-    walls measure it again (``door_from_openings``). Not in the paper."""
+    measured: an unseen apartment's cue was 24 % off that way, saying 6 %. On 103 rendered runs (seeds
+    115-141; id, palette and noisy masks) the 21 groups set aside held 0.89-0.99 wall there and were
+    8-36 % off a door's height; none of the 164 groups within 3 % of it held more than 0.81 (a real
+    door under mask noise 0.2, its leaf's points called wall). A real door set aside costs little:
+    the doors lifted onto the walls measure it again (``door_from_openings``). Not in the paper."""
     seed: int = 0
     """Seed of the normal-point sample."""
 
