@@ -70,6 +70,24 @@ def test_rows_of_windows_make_storeys_and_walls_split_per_storey():
     assert len(storeys(walls, windows, LayoutOptions())) == 1
 
 
+def test_each_floor_rises_by_the_windows_stacked_over_the_ones_below_not_by_the_rows_medians():
+    # Seed 130's house: each wall's windows at their own height (1.517-1.625 m), the same on both
+    # storeys, 2.890 m apart; one window of the ground floor's fourth wall was not found. Each row's
+    # median falls on another wall's window: 4.4535 - 1.529 = 2.9245 m.
+    walls = [wall(f"w{i}", (0, 2 * i), (12, 2 * i), (0, -1), height=6.38) for i in range(4)]
+    sills = (1.517, 1.529, 1.599, 1.625)
+    windows = [{"id": f"win{k}{i}{j}", "host_wall_id": f"w{i}", "center": [2.0 + 3 * j, 2.0 * i, z + 2.890 * k],
+                "width": 1.2, "height": 1.35}
+               for k in range(2) for i, z in enumerate(sills) for j in range(3) if (k, i, j) != (0, 3, 2)]
+    levels = storeys(walls, windows, LayoutOptions())
+    assert [lv["elevation"] for lv in levels] == pytest.approx([0.0, 2.890], abs=1e-6)
+    # No window above another (the upper ones moved along their walls by a width): the rows' period.
+    for w in windows:
+        if w["center"][2] > 3:
+            w["center"][0] += 1.2
+    assert [lv["elevation"] for lv in storeys(walls, windows, LayoutOptions())] == pytest.approx([0.0, 2.9245], abs=1e-3)
+
+
 def test_the_top_storey_ends_at_the_walls_median_top_not_the_highest_or_an_annexs():
     """Four walls of a house reach 6.75-6.77 m; one noisy mask puts a fifth's top at 6.84 m (sky read
     as wall); an annex's walls stop at 3.0 m, under the top floor (3.2 m)."""

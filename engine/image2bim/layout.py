@@ -10,8 +10,10 @@ export stage turns into bim.json 1.1's ``levels``, ``rooms`` and ``level_id``:
 * **Storeys.** An interior is one storey: its floor at the walls' median base, its height the walls'
   median height. An exterior's storeys come from its rows of windows: window centres gather in rows
   (a gap of more than ``row_gap_m`` between heights starts a new row); rows evenly spaced (within
-  ``row_tolerance_m`` of a period fitted to them) give floors at ground + k x period, the top storey
-  up to the walls' top (their median by length, ``walls_top``). Without regular rows it is one storey.
+  ``row_tolerance_m`` of a period fitted to them) are storeys. Each floor stands above the one below
+  by the median rise of the windows stacked over a window of the row below (``_stacked_rise``), else
+  by the period; the first at the walls' median base, the top storey up to the walls' top (their
+  median by length, ``walls_top``). Without regular rows it is one storey.
 * **Walls per storey.** A wall spanning several storeys becomes one wall per storey (ids ``w3``,
   ``w3-2``, ``w3-3`` ...), each opening hosted on the piece that holds its centre; every wall and
   opening gets the ``level_id`` of the storey it is on.
@@ -102,25 +104,44 @@ def interior_level(walls: list[Wall]) -> list[dict]:
 def storeys(walls: list[Wall], windows: list[dict], options: LayoutOptions) -> list[dict]:
     """The storeys of an exterior from its rows of windows (see the module docstring)."""
     ground = float(np.median([w.base_z for w in walls]))
-    z = np.sort([float(o["center"][2]) for o in windows])
-    rows = []
-    for v in z:
-        if rows and v - rows[-1][-1] <= options.row_gap_m:
-            rows[-1].append(v)
+    rows: list[list[dict]] = []
+    for o in sorted(windows, key=lambda o: float(o["center"][2])):
+        if rows and float(o["center"][2]) - float(rows[-1][-1]["center"][2]) <= options.row_gap_m:
+            rows[-1].append(o)
         else:
-            rows.append([v])
+            rows.append([o])
     rows = [r for r in rows if len(r) >= options.row_min_windows]
-    centres = np.array([float(np.median(r)) for r in rows])
+    centres = np.array([float(np.median([o["center"][2] for o in r])) for r in rows])
     if len(centres) >= 2:
         k = np.arange(len(centres))
         period, first = np.polyfit(k, centres, 1)
         if period > 2.0 and np.all(np.abs(first + period * k - centres) <= options.row_tolerance_m):
-            floors = [ground + i * period for i in range(len(centres))]
+            floors = [ground]
+            for below, above in zip(rows, rows[1:]):
+                floors.append(floors[-1] + (_stacked_rise(below, above) or period))
             floors.append(walls_top(walls, floors[-1]))
             return [{"id": f"L{i + 1}", "name": f"Level {i + 1}", "elevation": round(floors[i], 4),
                      "height": round(floors[i + 1] - floors[i], 4)} for i in range(len(centres))]
     return [{"id": "L1", "name": "Level 1", "elevation": round(ground, 4),
              "height": round(walls_top(walls, ground) - ground, 4)}]
+
+
+def _stacked_rise(below: list[dict], above: list[dict]) -> float | None:
+    """How far one row of windows stands above the one below, metres: the median rise of the windows
+    directly above one below (the same wall, their centres within half the narrower's width in
+    plan); None when no window is.
+
+    Not the rows' median heights: a house's windows differ in size from wall to wall, and the median
+    of each row fell on a different wall's window: seed 130's house had its second storey 3.0 cm
+    high that way, while every window stacked over another rose by its storey's 2.890 m to 3 mm.
+    """
+    rises = []
+    for a in above:
+        for b in below:
+            apart = math.dist(a["center"][:2], b["center"][:2])
+            if a.get("host_wall_id") == b.get("host_wall_id") and apart <= 0.5 * min(a["width"], b["width"]):
+                rises.append(float(a["center"][2]) - float(b["center"][2]))
+    return float(np.median(rises)) if rises else None
 
 
 def walls_top(walls: list[Wall], floor_z: float) -> float:
