@@ -102,6 +102,33 @@ def test_blank_box_room_walls_from_the_floor_line(tmp_path):
             assert min(abs(p[0]), abs(p[0] - 6), abs(p[1]), abs(p[1] - 4)) < 0.02, (a, b)
 
 
+def _with_seams(ws, views):
+    """Each view's mask with 2 pixels of background between every wall and the ceiling, one taken from
+    each side (what separate detectors' masks leave)."""
+    ring = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    for v in views:
+        mask = cv2.imread(str(ws.mask_path(v.name)), cv2.IMREAD_UNCHANGED)
+        wall, other = (mask == WALL).astype(np.uint8), (mask == CEILING).astype(np.uint8)
+        mask[((wall > 0) & (cv2.dilate(other, ring) > 0)) | ((other > 0) & (cv2.dilate(wall, ring) > 0))] = 0
+        cv2.imwrite(str(ws.mask_path(v.name)), mask)
+
+
+def test_a_thin_seam_of_background_under_the_ceiling_still_gives_the_walls_heads(tmp_path):
+    ws, views = _box_workspace(tmp_path, _floor_cloud(np.array([[0, 0], [6, 0], [6, 4], [0, 4]], float)))
+    _with_seams(ws, views)
+    # No wall pixel touches a ceiling pixel any more: every top is the ceiling plane of the cloud
+    # (none here), or a lower bound.
+    extract_walls(ws, replace(WallOptions(), boundary_seam_share=0.0))
+    assert not any(w.height_from == "ceiling_line" for w in load_walls(ws))
+    extract_walls(ws)  # 1 % of 240 px: seams up to 2.4 pixels wide are closed
+    walls = load_walls(ws)
+    err = _offset_errors(walls, [(s, e, n) for _, s, e, n in br.WALLS])
+    assert len(walls) == 4 and err.max() < 0.01, err  # 4 mm here
+    assert sum(w.height_from == "ceiling_line" for w in walls) >= 3
+    for w in walls:
+        assert abs(w.height - br.ROOM_H) < 0.01, (w.id, w.height)
+
+
 def test_occluded_foot_is_no_contact(tmp_path):
     ws, views = _box_workspace(tmp_path, _floor_cloud(np.array([[0, 0], [6, 0], [6, 4], [0, 4]], float)),
                                cupboard=True)

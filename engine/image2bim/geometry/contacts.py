@@ -75,6 +75,39 @@ def _differ(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.nonzero(a != b)
 
 
+def close_seams(mask: np.ndarray, width_px: float, gap: int, pairs) -> tuple[np.ndarray, np.ndarray]:
+    """``mask`` (h, w) with its thin seams closed, and each closed pixel's seam width, pixels (h, w;
+    0 elsewhere). The input is left as it is.
+
+    A seam is a band of label ``gap`` no wider than ``width_px`` between a region of one label of a
+    pair in ``pairs`` and one of the other: a pixel of it whose distances to the two add up to at
+    most ``width_px + 1``. Each such pixel takes the label of the nearer (the pair's first at a tie),
+    so the contact lies in the seam's middle, whatever way its edge runs in the image.
+
+    Masks from separate detectors rarely tile the image: a few pixels that neither the wall's mask nor
+    the ceiling's claims lie between them, and then no pixel of the one touches the other. A plain
+    room's few views of its ceiling lost every wall-ceiling contact this way under mask noise 0.2, and
+    its walls' tops fell back to the highest wall pixels seen (up to 0.30 m short)."""
+    import cv2
+
+    out, width = mask.copy(), np.zeros(mask.shape, np.uint8)
+    is_gap = mask == gap
+    if width_px <= 0 or not is_gap.any():
+        return out, width
+    for a, b in pairs:
+        in_a, in_b = mask == a, mask == b
+        if not (in_a.any() and in_b.any()):
+            continue
+        # Distance of every pixel to the nearest pixel of a (of b), pixels.
+        da = cv2.distanceTransform((~in_a).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        db = cv2.distanceTransform((~in_b).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+        span = da + db - 1.0
+        seam = is_gap & (width == 0) & (span <= width_px + 1e-3)
+        out[seam] = np.where(da[seam] <= db[seam], a, b)
+        width[seam] = np.clip(np.rint(span[seam]), 1, 255)
+    return out, width
+
+
 def contact_pixels(mask: np.ndarray, view: View, upper: int | None, lower: int, clear_px: int,
                    max_tilt_deg: float, looking: int = 0,
                    edges: LabelEdges | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -376,6 +376,13 @@ class WallOptions:
     boundary_clear_px: int = 2
     """A wall-floor (wall-ceiling) contact counts only when no pixel of another label (furniture,
     background, a door) lies within this of it, pixels: such an edge is an occlusion, not a contact."""
+    boundary_seam_share: float = 0.01
+    """A view with no ceiling contact: a seam of background pixels between its ceiling and walls no
+    wider than this share of the image's smaller side is split between them, and the contacts across
+    it give the walls' heads their heights where no clean contact does (``walls/boundaries.py``; 0
+    turns it off). Separate detectors' masks rarely tile the image: a plain room whose few ceiling
+    views had such seams under mask noise 0.2 lost every wall-ceiling contact, and its walls' tops fell
+    back to the highest wall pixels seen (0.30 m short; 2 cm with the seams read)."""
     boundary_max_tilt_deg: float = 30.0
     """The wall pixel must lie above the floor pixel (the ceiling above the wall) within this of the
     image's up direction (world z projected at that pixel), degrees."""

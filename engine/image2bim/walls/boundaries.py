@@ -7,6 +7,10 @@ meaning along the image's up direction at that pixel (world z projected, so a ro
 within ``boundary_max_tilt_deg``. A contact with any other label within ``boundary_clear_px`` (a
 box, a door, background) is an occlusion edge, not a contact, and is left out, as is one at the
 image border. The contact lies on the edge between the two pixel centres (pixel centres at +0.5).
+A view with no ceiling contact may have its ceiling and walls apart by a seam of background no wider
+than ``boundary_seam_share`` of the image (detectors' masks leave such gaps): the contacts across it,
+once it is split between them (``geometry.contacts.close_seams``), give the heads' heights when no
+clean contact does (``_seam_contacts``).
 
 A line on the floor is a line in the image, so each connected run of contacts is split where it
 leaves its chord by more than ``boundary_split_px`` (Douglas-Peucker): the kinks are the room's
@@ -28,7 +32,7 @@ import numpy as np
 
 from ..artifacts.masks import read_view_masks
 from ..geometry.camera import View, level_hits
-from ..geometry.contacts import LabelEdges, contact_pixels, runs
+from ..geometry.contacts import LabelEdges, close_seams, contact_pixels, runs
 from ..labels import BACKGROUND, CEILING, FLOOR, WALL
 from ..options import WallOptions
 
@@ -107,12 +111,35 @@ def fit_piece(view_index: int, view: View, kind: str, xy: np.ndarray, sigma: np.
     return Piece(view_index, kind, xy, sigma, n, float(n @ mean), cam)
 
 
+def _seam_contacts(mask: np.ndarray, view: View, options: WallOptions) -> list[np.ndarray]:
+    """The view's ceiling pieces (pixel arrays) once its thin background seams between ceiling and wall
+    are closed (``close_seams``); [] when it has none.
+
+    A fallback, for the head's height only (``lines.boundary_walls``): a seam's contact sits in its
+    middle, and the true edge may lie anywhere in it. Closing the wall-floor seams as well moved a
+    plain room's floor lines under mask noise 0.2 (IoU 0.998 -> 0.987), even with their contacts'
+    error grown by half the seam's width: the noise shrinks the wall's mask, so the true edge lay on
+    one side of every seam; using the head's seams beside its clean contacts moved the rooms' walls
+    and tops the same way (IoU 1.000 -> 0.998 on three rooms). A wall's foot shows in many views,
+    enough of them with a clean edge; a room's ceiling in few, and without its contacts the wall's top
+    falls back to a lower bound (up to 0.30 m short)."""
+    width = options.boundary_seam_share * min(mask.shape)
+    closed, widths = close_seams(mask, width, BACKGROUND, ((CEILING, WALL),))
+    if not widths.any():
+        return []
+    pixels, marks = contact_pixels(closed, view, CEILING, WALL, options.boundary_clear_px,
+                                   options.boundary_max_tilt_deg, LOOKING["ceiling"])
+    return [pixels[i] for i in runs(pixels, marks, view, options.boundary_split_px)
+            if len(i) >= options.boundary_min_pixels]
+
+
 def view_pieces(ws, views: list[View], floor_z: float, options: WallOptions,
                 sky: bool = True) -> tuple[list[Piece], dict]:
     """Every view's straight floor-contact pieces (``Piece``, on the plane z = ``floor_z``), and per
     view index the ceiling contacts and the top-row wall pixels (pixel arrays) for ``lines.py``.
 
-    Returns ``(pieces, heads)`` with ``heads[vi] = {"ceiling": [pixel arrays per piece], "wall_top":
+    Returns ``(pieces, heads)`` with ``heads[vi] = {"ceiling": [pixel arrays per piece],
+    "ceiling_seams": [the same across closed seams, when the view has no ceiling piece], "wall_top":
     [pixels], "sky": [pixels]}`` (sky: wall pixels under background, the top edge of an exterior
     wall; not looked for with ``sky`` False); views without a mask are skipped.
     """
@@ -133,6 +160,7 @@ def view_pieces(ws, views: list[View], floor_z: float, options: WallOptions,
                      if len(i) >= options.boundary_min_pixels]
             if kind == "ceiling":
                 heads[vi][kind] = parts
+                heads[vi]["ceiling_seams"] = [] if parts else _seam_contacts(mask, view, options)
                 continue
             for part in parts:
                 xy, sigma = lift(view, part, floor_z, options)

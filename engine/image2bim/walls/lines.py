@@ -18,7 +18,9 @@
 4. the head: every ceiling contact's ray meets the first face ahead of it (within its extent); the
    heights where they meet give that face's top (median, "ceiling_line"); their median over all faces
    is the ceiling plane, onto which the ceiling pieces are then lifted as plan lines too, so a wall
-   whose foot is hidden along its whole length is still found from its head. A face without ceiling
+   whose foot is hidden along its whole length is still found from its head. Where no face has a
+   clean ceiling contact, or one face none, the contacts across closed seams (``boundaries``) stand
+   in for the heights, never for plan lines. A face without ceiling
    contacts takes the ceiling plane (the cloud's ceiling points when no line gave it, "ceiling"), else
    the highest wall pixels seen on it (the image's top row: a lower bound, "wall_top").
 
@@ -220,7 +222,15 @@ def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z:
     ceiling = {vi: h.get("ceiling", []) for vi, h in heads.items()}
     margin = options.corner_snap_m
     hits = face_hits(faces, views, ceiling, margin)
-    all_z = np.concatenate([z for fh in hits for _, z in fh]) if any(hits) else np.zeros(0)
+    seamed = {vi: h.get("ceiling_seams", []) for vi, h in heads.items()}
+
+    def across_seams(faces):
+        return face_hits(faces, views, seamed, margin) if any(seamed.values()) else [[] for _ in faces]
+
+    seam_hits = across_seams(faces)
+    all_z = _heights(hits)
+    if len(all_z) < options.boundary_min_pixels:
+        all_z = _heights(seam_hits)
     ceiling_z = float(np.median(all_z)) if len(all_z) >= options.boundary_min_pixels else ceiling_points_z
     if ceiling_z is not None and ceiling_z > floor_z and any(ceiling.values()):
         lifted = []
@@ -234,10 +244,13 @@ def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z:
         if lifted:
             faces, dropped = group_faces(pieces + lifted, dirs, options)
             hits = face_hits(faces, views, ceiling, margin)
+            seam_hits = across_seams(faces)
     tops = face_hits(faces, views, {vi: h.get("wall_top", []) for vi, h in heads.items()}, margin)
     walls = []
-    for f, fh, th in zip(faces, hits, tops):
-        z = np.concatenate([zz for _, zz in fh]) if fh else np.zeros(0)
+    for f, fh, sh, th in zip(faces, hits, seam_hits, tops):
+        z = _heights([fh])
+        if len(z) < options.boundary_min_pixels:  # no clean edge under the ceiling: across its seams
+            z, fh = _heights([sh]), sh
         if len(z) >= options.boundary_min_pixels:
             top, height_from = float(np.median(z)), "ceiling_line"
         elif ceiling_z is not None:
@@ -261,6 +274,11 @@ def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z:
                           float(f.se), height_from))
     counts.update(faces=len(walls), ceiling_z=None if ceiling_z is None else round(float(ceiling_z), 4))
     return walls, dropped, counts
+
+
+def _heights(hits: list[list[tuple[int, np.ndarray]]]) -> np.ndarray:
+    """All the heights of ``face_hits``' answer (or of some faces' part of it), one array."""
+    return np.concatenate([z for fh in hits for _, z in fh]) if any(hits) else np.zeros(0)
 
 
 def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOptions) -> list[Wall]:
