@@ -121,6 +121,17 @@ def test_paper_palette_with_jpeg_noise(tmp_path):
     assert (ids == truth).mean() > 0.97
 
 
+def test_the_floor_under_the_walls_feet_is_background_in_a_palette_without_a_floor_class(tmp_path):
+    from image2bim.labels import BACKGROUND, FLOOR, foot_label
+
+    assert foot_label("ids") == foot_label(None) == FLOOR
+    assert foot_label("paper-interior") == foot_label("paper-exterior") == BACKGROUND
+    with_floor = tmp_path / "with_floor.json"
+    with_floor.write_text('{"wall": [1, 2, 3], "floor": [4, 5, 6]}', encoding="utf-8")
+    assert foot_label(str(with_floor)) == FLOOR
+    assert foot_label(str(tmp_path / "gone.json")) == FLOOR  # no longer readable: as the ids
+
+
 def test_palette_json(tmp_path):
     img_dir, _ = _folder(tmp_path, names=("a",), masks=False)
     palette = tmp_path / "PALETTE.json"

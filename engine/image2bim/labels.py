@@ -52,3 +52,17 @@ def palette_for(label_format: str) -> dict[int, tuple[int, int, int]] | None:
             raise InputError(f"{path}: colour of {name!r} must be [r, g, b] with integers 0..255, got {rgb!r}")
         palette[CLASS_IDS[name]] = tuple(rgb)
     return palette
+
+
+def foot_label(label_format: str | None) -> int:
+    """The class the masks of ``label_format`` give the floor under a wall's foot: ``FLOOR``, or
+    ``BACKGROUND`` for a palette without a floor class (the paper's: there everything but wall,
+    window and door is background, the floor too). ``ids``, no format (masks the segment stage made)
+    and a palette file that cannot be read any more: ``FLOOR``."""
+    if label_format is None or label_format == "ids":
+        return FLOOR
+    try:
+        palette = palette_for(label_format)
+    except InputError:
+        return FLOOR
+    return FLOOR if palette is None or FLOOR in palette else BACKGROUND

@@ -129,6 +129,34 @@ def test_a_thin_seam_of_background_under_the_ceiling_still_gives_the_walls_heads
         assert abs(w.height - br.ROOM_H) < 0.01, (w.id, w.height)
 
 
+def test_a_palette_without_a_floor_class_reads_the_feet_over_background_and_not_a_cupboards_top(tmp_path):
+    # The paper's interior palette: floor, ceiling and the cupboard against w1 are all background. The
+    # cloud's floor points are background too; the cupboard's top edge against w1 lifts onto the floor
+    # behind w1, and its views see it through w1.
+    from image2bim.artifacts.frames import Frame, FrameList, write_frames
+    from image2bim.labels import BACKGROUND
+
+    poly = np.array([[0, 0], [6, 0], [6, 4], [0, 4]], float)
+    cloud = _floor_cloud(poly)
+    cloud = LabelledCloud(cloud.points, cloud.colors, np.full(len(cloud), BACKGROUND, np.uint8), cloud.confidence)
+    ws, views = _box_workspace(tmp_path, cloud, cupboard=True)
+    for v in views:
+        mask = cv2.imread(str(ws.mask_path(v.name)), cv2.IMREAD_UNCHANGED)
+        mask[np.isin(mask, (FLOOR, CEILING))] = BACKGROUND
+        cv2.imwrite(str(ws.mask_path(v.name)), mask)
+    frames = [Frame(v.name, tmp_path / f"{v.name}.jpg", br.K.width, br.K.height) for v in views]
+    write_frames(ws, FrameList(frames, str(tmp_path), "folder", str(ws.masks), "paper-interior"))
+    res = extract_walls(ws)
+    walls = load_walls(ws)
+    err = _offset_errors(walls, [(s, e, n) for _, s, e, n in br.WALLS])
+    assert len(walls) == 4 and err.max() < 0.01, err
+    assert res.counts["boundaries"]["floor_z"] == pytest.approx(0.0, abs=0.005)  # the background floor's
+    assert res.counts["boundaries"]["behind_walls"] >= 1
+    for w in walls:  # closed on the true corners: the cupboard's top did not end w1 at the cupboard
+        for p in (w.start, w.end):
+            assert min(math.dist(p, c) for c in ((0, 0), (6, 0), (6, 4), (0, 4))) < 0.03, (w.id, p)
+
+
 def test_occluded_foot_is_no_contact(tmp_path):
     ws, views = _box_workspace(tmp_path, _floor_cloud(np.array([[0, 0], [6, 0], [6, 4], [0, 4]], float)),
                                cupboard=True)

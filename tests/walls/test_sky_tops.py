@@ -61,6 +61,19 @@ def test_a_top_from_a_ceiling_too_few_views_or_the_option_off_stays():
     assert sky_tops([_wall()], views, heads, replace(WallOptions(), sky_tops=False)) == [_wall()]
 
 
+def test_a_lower_bound_under_an_unlabelled_ceiling_rises_on_one_view_and_is_never_lowered():
+    # A blank room in masks without a ceiling class: the wall's top is the highest wall pixel seen
+    # ("wall_top"), and one view shows the wall meet the background above it.
+    views = _views()
+    one = {0: {"sky": [_edge(views[0])]}}
+    low = _wall(top=5.2, height_from="wall_top")
+    assert sky_tops([low], views, one, WallOptions()) == [low]  # not without lower_bounds
+    (w,) = sky_tops([low], views, one, WallOptions(), lower_bounds=True)
+    assert w.height_from == "sky" and abs(w.base_z + w.height - TOP) < 0.01
+    under = {vi: {"sky": [_edge(v, top=4.5)]} for vi, v in enumerate(views)}  # every view, 0.7 m lower
+    assert sky_tops([low], views, under, WallOptions(), lower_bounds=True) == [low]
+
+
 def _thick_edge(view, thickness=0.3):
     """The edge a view sees against the background on a wall ``thickness`` thick: from above, the far
     side of its top surface; from below, the face's own top edge."""

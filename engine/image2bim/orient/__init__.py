@@ -7,6 +7,11 @@ and relative uncertainty, and each door height measured).
 
 How the frame is found:
 
+* **Floor points.** Masks without a floor class (the paper's palettes) call the floor background:
+  its points are then the background points on the fullest level below the cameras (up from the
+  cameras' image up, ``geometry/floor.py``). They level the frame like floor points; z = 0 stays at
+  the walls' foot in the masks wherever that can be read, and is theirs only where it cannot (a
+  blank room: too few wall points by its feet).
 * **Up.** Walls are vertical, so their normals are horizontal; floors and ceilings are level, so
   theirs are vertical. Each labelled point gets a local plane normal from its nearest neighbours
   (counted in points, so no metric scale is needed); up is the direction that is most nearly
@@ -71,8 +76,9 @@ from ..artifacts.cloud import load_cloud
 from ..artifacts.frames import load_frame_list, load_frames
 from ..artifacts.sfm import load_distortion, load_views
 from ..errors import InputError, StageError
+from ..geometry.floor import background_floor
 from ..geometry.plan import rotation_about_z
-from ..labels import CEILING, DOOR, FLOOR, WALL
+from ..labels import BACKGROUND, CEILING, DOOR, FLOOR, WALL, foot_label
 from ..options import OrientOptions
 from ..progress import Progress
 from ..stages import fingerprint, is_fresh, record_stage
@@ -131,9 +137,14 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     views = load_views(ws) if ws.poses_json.exists() else []
     rng = np.random.default_rng(options.seed)
     pts = cloud.points.astype(float)
-    wall_pts = pts[cloud.labels == WALL]
-    floor_pts = pts[cloud.labels == FLOOR]
-    ceiling_pts = pts[cloud.labels == CEILING]
+    labels = cloud.labels
+    labelled_floor = int((labels == FLOOR).sum())
+    if labelled_floor < options.min_surface_points and ws.frames_json.exists() \
+            and foot_label(load_frame_list(ws).label_format) == BACKGROUND:
+        labels = _floor_from_background(pts, labels, views, options)
+    wall_pts = pts[labels == WALL]
+    floor_pts = pts[labels == FLOOR]
+    ceiling_pts = pts[labels == CEILING]
 
     progress.update(0.1, message="normals")
     wall_at, wall_n = local_planes(wall_pts, options, rng)
@@ -162,12 +173,15 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
 
     progress.update(0.6, message="origin")
     pts_r = pts @ rot.T
-    origin = origin_of(pts_r, cloud.labels, options, feet)
+    origin = origin_of(pts_r, labels, options, feet)
     masks = masks.rotated(views, rot) if masks is not None else None
     ground, levelled, not_levelled = None, None, None
-    if options.ground_from_masks and masks is not None and len(floor_pts) < options.min_surface_points:
+    # The walls' foot in the masks sets z = 0 wherever no floor was labelled (the background floor only
+    # levels the frame then): it is where the walls stand; the background's fullest level may be a
+    # pavement beside them (the synthetic facade's walls' tops came out 1 cm worse on it).
+    if options.ground_from_masks and masks is not None and labelled_floor < options.min_surface_points:
         progress.update(0.65, message="ground")
-        ground = ground_from_masks(masks, pts_r[cloud.labels == WALL], options)
+        ground = ground_from_masks(masks, pts_r[labels == WALL], options)
         normal, tilt = levelling(ground, options) if ground is not None and options.level_from_ground else (None, None)
         if normal is None:
             not_levelled = tilt
@@ -176,9 +190,9 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
             up = rot.T @ normal
             rot, _ = _frame(up, wall_at, wall_n, heading_views, floor_pts, options)
             pts_r = pts @ rot.T
-            origin = origin_of(pts_r, cloud.labels, options)
+            origin = origin_of(pts_r, labels, options)
             masks = masks.rotated(views, rot)
-            ground = ground_from_masks(masks, pts_r[cloud.labels == WALL], options)
+            ground = ground_from_masks(masks, pts_r[labels == WALL], options)
     lowest_walls = float(origin[2])
     if ground is not None:
         origin[2] = ground.z
@@ -186,7 +200,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     progress.update(0.7, message="scale")
     # A door cue measured on the walls (``lifted``) replaces this stage's own: the same doors.
     own = replace(options, door_height_m=None) if any(c.name == "door_height" for c in extra_cues) else options
-    cues, messages, georef = _cues(ws, pts_r, cloud.labels, origin, views, rot, own, len(floor_pts), masks)
+    cues, messages, georef = _cues(ws, pts_r, labels, origin, views, rot, own, len(floor_pts), masks)
     cues += list(extra_cues)
     door_heights = next((tuple(d["height_sfm"] for d in c.detail.get("doors", []) if d["used"])
                          for c in cues if c.name == "door_height"), ())
@@ -197,7 +211,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
         cues, messages = list(fused.cues), messages + list(fused.messages)
     else:
         method, factor, rel = "unscaled", 1.0, 1.0
-        threshold, why = _prior(pts_r, cloud.labels, origin, views, rot, options, len(floor_pts))
+        threshold, why = _prior(pts_r, labels, origin, views, rot, options, len(floor_pts))
         messages.append(f"unscaled: no scale cue was given or could be measured; the result is in reconstruction "
                         f"units (metre thresholds read as {why}); give --door-height, --ceiling-height, "
                         "--marker-size or --scale, or rescale later (image2bim rescale)")
@@ -221,6 +235,21 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     record_stage(ws, STAGE, stamp, [ws.alignment_json], time.perf_counter() - t0, counts)
     progress.update(1.0, message=f"scale {method}")
     return OrientResult(alignment, skipped=False, counts=counts)
+
+
+def _floor_from_background(pts: np.ndarray, labels: np.ndarray, views: list, options: OrientOptions) -> np.ndarray:
+    """``labels`` with the background points on the floor (``geometry.floor.background_floor``, up from
+    the cameras' image up: a hand-held or drone capture is upright) relabelled ``FLOOR``."""
+    up = camera_up(views)
+    bg = np.nonzero(labels == BACKGROUND)[0]
+    if up is None:
+        return labels
+    on = background_floor(pts[bg] @ up, np.array([v.pose.center for v in views]) @ up, options.min_surface_points)
+    if on is None:
+        return labels
+    out = labels.copy()
+    out[bg[on]] = FLOOR
+    return out
 
 
 def _frame(up: np.ndarray, wall_at: np.ndarray, wall_n: np.ndarray, views: list, floor_pts: np.ndarray,

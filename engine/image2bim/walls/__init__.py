@@ -58,6 +58,9 @@ fused with the point faces (``fuse.py``: inverse variance on the offset, or the 
 they disagree, recorded in walls.json's ``fusion``); a wall the points missed is added from the masks.
 A wall whose top came from its points (no ceiling beside it: an exterior wall) is raised to its top
 edge against the background in the masks, seen in ``sky_min_views`` views (``lines.sky_tops``).
+A blank room in masks without a floor class (the paper's palettes) has its feet read as wall over
+background, on the floor the background points give, and its tops raised to the background above
+the walls (``_foot_label``).
 A wall whose top is still its points' or a lower bound, in a storey whose other walls' ceiling lines
 show one flat ceiling, rises to it (``measure.shared_ceiling``).
 Each wall lists its ``sources`` (points, floor_line, ceiling_line), ``views`` and ``offset_se``. The
@@ -82,9 +85,11 @@ import numpy as np
 
 from ..artifacts import require
 from ..artifacts.alignment import load_alignment, load_world_cloud, load_world_views
+from ..artifacts.frames import load_frame_list
 from ..artifacts.walls import Wall, load_walls, write_walls
 from ..errors import StageError
-from ..labels import CEILING, FLOOR, WALL
+from ..geometry.floor import background_floor
+from ..labels import BACKGROUND, CEILING, FLOOR, WALL, foot_label
 from ..options import WallOptions, in_world_units
 from ..progress import Progress
 from ..stages import fingerprint, is_fresh, record_stage
@@ -129,6 +134,7 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
     floor, ceiling = cloud.points[cloud.labels == FLOOR], cloud.points[cloud.labels == CEILING]
     walls, dropped, plane_counts, n_filtered, options = _point_walls(ws, wall, floor, ceiling, views, options,
                                                                      progress)
+    foot, floor = _foot_label(ws, cloud, views, walls, floor, options)
     line_counts, fusion, floor_lines = {}, [], []
     if options.boundaries and views and ws.masks.is_dir():
         progress.update(0.85, message="floor and ceiling lines")
@@ -136,14 +142,15 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
         floor_z = _floor_z(floor, len(wall), views, options)
         ceiling_z = float(np.median(ceiling[:, 2])) if len(ceiling) >= options.level_min_points else None
         directions = sorted({round(axis_angle(np.array(w.normal)), 6) for w in walls}) or None
-        # The sky contacts serve only walls whose top came from their points (a room's come from its ceiling).
-        need_sky = options.sky_tops and any(w.height_from == "points" for w in walls)
-        pieces, heads = view_pieces(ws, views, floor_z, options, sky=need_sky)
+        # The sky contacts serve only walls whose top came from their points (a room's come from its ceiling),
+        # and rooms in masks without a floor class: their ceiling is background too.
+        need_sky = options.sky_tops and (foot == BACKGROUND or any(w.height_from == "points" for w in walls))
+        pieces, heads = view_pieces(ws, views, floor_z, options, sky=need_sky, foot=foot)
         floor_lines = [_segment(p) for p in pieces]  # view_pieces gives the floor contacts only
         lines, line_dropped, line_counts = boundary_walls(pieces, heads, views, floor_z, ceiling_z, directions,
-                                                          options)
+                                                          options, occluders_on_foot=foot == BACKGROUND)
         walls, fusion = fuse_walls(walls, lines, wall.points, options)
-        walls = shared_ceiling(sky_tops(walls, views, heads, options), options)
+        walls = shared_ceiling(sky_tops(walls, views, heads, options, lower_bounds=foot == BACKGROUND), options)
         dropped += line_dropped
         line_counts["floor_z"] = round(float(floor_z), 4)
         line_counts["seconds"] = round(time.perf_counter() - t1, 4)
@@ -205,6 +212,25 @@ def _point_walls(ws, wall, floor, ceiling, views, options, progress):
                          f"{options.min_wall_height_m} m")
     return (face_cameras(walls, views, wall.points), dropped, {**plane_counts, "faces": len(faces)}, int(len(pts)),
             options)
+
+
+def _foot_label(ws: Workspace, cloud, views, walls: list[Wall], floor: np.ndarray,
+                options: WallOptions) -> tuple[int, np.ndarray]:
+    """The label the masks give the floor under the walls' feet, and the floor points (world frame).
+
+    ``FLOOR`` and the floor-labelled points, except for a blank room (no wall from the points) in
+    masks without a floor class (``labels.foot_label``): then ``BACKGROUND``, and the background points
+    on the floor (``geometry.floor.background_floor``, as the orient stage found it). Only then: box
+    and floor share that label, so a box's top edge against a wall reads as a foot too (``lines.
+    in_front`` drops those), and where the points give walls, the feet over background changed the
+    palette L-room of seed 125 from IoU 0.998 to 0.993.
+    """
+    if walls or len(floor) >= options.level_min_points or not views or not ws.frames_json.exists() \
+            or foot_label(load_frame_list(ws).label_format) != BACKGROUND:
+        return FLOOR, floor
+    bg = cloud.points[cloud.labels == BACKGROUND]
+    on = background_floor(bg[:, 2], np.array([v.pose.center[2] for v in views]), options.level_min_points)
+    return BACKGROUND, (bg[on] if on is not None else floor)
 
 
 def _floor_z(floor: np.ndarray, n_wall: int, views, options: WallOptions) -> float:

@@ -134,7 +134,7 @@ def _seam_contacts(mask: np.ndarray, view: View, options: WallOptions) -> list[n
 
 
 def view_pieces(ws, views: list[View], floor_z: float, options: WallOptions,
-                sky: bool = True) -> tuple[list[Piece], dict]:
+                sky: bool = True, foot: int = FLOOR) -> tuple[list[Piece], dict]:
     """Every view's straight floor-contact pieces (``Piece``, on the plane z = ``floor_z``), and per
     view index the ceiling contacts and the top-row wall pixels (pixel arrays) for ``lines.py``.
 
@@ -145,6 +145,7 @@ def view_pieces(ws, views: list[View], floor_z: float, options: WallOptions,
     """
     pieces, heads = [], {}
     kinds = {k: v for k, v in KINDS.items() if sky or k != "sky"}
+    kinds["floor"] = (WALL, foot)
     for vi, (view, mask) in enumerate(zip(views, read_view_masks(ws, views))):
         if mask is None:
             continue

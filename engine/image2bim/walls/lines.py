@@ -206,9 +206,13 @@ def face_hits(faces: list[Face], views: list[View], pixels_of: dict[int, list[np
 
 def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z: float,
                    ceiling_points_z: float | None, directions: list[float] | None,
-                   options: WallOptions) -> tuple[list[Wall], list[dict], dict]:
+                   options: WallOptions, occluders_on_foot: bool = False) -> tuple[list[Wall], list[dict], dict]:
     """Wall faces (``Wall``, normal toward the cameras, ``sources``, ``views``, ``offset_se``) from the
-    floor pieces and the heads of every view, the faces dropped, and counts (module docstring)."""
+    floor pieces and the heads of every view, the faces dropped, and counts (module docstring).
+
+    ``occluders_on_foot``: the masks give the floor and what stands on it one label (a palette without
+    a floor class), so a box's top edge against a wall is read as a foot too; pieces behind a face
+    seen in more views are then dropped first (``in_front``)."""
     counts = {"floor_pieces": len(pieces), "ceiling_pieces": 0, "faces": 0, "ceiling_z": None}
     if not pieces:
         return [], [], counts
@@ -219,6 +223,11 @@ def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z:
     dirs += [d for d in plan_directions(pieces, options)
              if all(direction_gap(d, g) > options.snap_angle_deg for g in dirs)]
     faces, dropped = group_faces(pieces, dirs, options)
+    if occluders_on_foot:
+        kept = in_front(faces)
+        counts["behind_walls"] = len(pieces) - len(kept)
+        if len(kept) < len(pieces):
+            faces, dropped = group_faces(kept, dirs, options)
     ceiling = {vi: h.get("ceiling", []) for vi, h in heads.items()}
     margin = options.corner_snap_m
     hits = face_hits(faces, views, ceiling, margin)
@@ -276,14 +285,48 @@ def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z:
     return walls, dropped, counts
 
 
+def in_front(faces: list[Face]) -> list[Piece]:
+    """The faces' pieces that no face seen in more views stands in front of: the ray from a piece's
+    camera to its middle does not cross such a face within its extent before it.
+
+    A box against a wall, read as the wall's foot because box and floor share a label, lifts onto the
+    floor behind that wall (the ray over the box's top meets the floor only beyond the wall's foot):
+    its view, and the few beside it, see it through the wall that every other view finds. Seed 131's
+    palette plain room had 6 such faces outside its 4 walls; one chained onto the fourth wall's line
+    and had it dropped for crossing another.
+    """
+    kept = []
+    for f in faces:
+        stronger = [g for g in faces if g is not f and len(g.views) > len(f.views)]
+        for p in f.pieces:
+            c = p.camera_xy
+            d = np.average(p.xy, axis=0, weights=p.weights) - c
+            if not any(_crosses(g, c, d) for g in stronger):
+                kept.append(p)
+    return kept
+
+
+def _crosses(g: Face, c: np.ndarray, d: np.ndarray) -> bool:
+    """Whether the plan segment c -> c + d crosses face ``g``'s line within its extent, short of its end."""
+    across = float(g.n @ d)
+    if abs(across) < 1e-12:
+        return False
+    t = (g.rho - float(g.n @ c)) / across
+    return 0.0 < t < 1.0 and g.lo <= float(g.u @ (c + t * d)) <= g.hi and (1.0 - t) * np.linalg.norm(d) > 1e-6
+
+
 def _heights(hits: list[list[tuple[int, np.ndarray]]]) -> np.ndarray:
     """All the heights of ``face_hits``' answer (or of some faces' part of it), one array."""
     return np.concatenate([z for fh in hits for _, z in fh]) if any(hits) else np.zeros(0)
 
 
-def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOptions) -> list[Wall]:
-    """Each wall whose top came from its points (``height_from`` "points": no ceiling beside it),
-    raised to its top edge against the background in the masks; the others as they are.
+def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOptions,
+             lower_bounds: bool = False) -> list[Wall]:
+    """Each wall whose top came from its points (``height_from`` "points": no ceiling beside it), and
+    with ``lower_bounds`` each whose top is one ("wall_top": the highest wall pixels seen, under a
+    ceiling that masks without a ceiling class call background), raised to its top edge against the
+    background in the masks; the others as they are. A lower bound is raised on what one view shows,
+    as a ceiling line raises it, and never lowered.
 
     The rays to a view's wall pixels that have background above them ("sky" contacts) meet the wall's
     face plane at its top edge; a view gives the median height of its hits on the face (its pose error
@@ -299,7 +342,8 @@ def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOpt
     """
     if not options.sky_tops:
         return walls
-    todo = [i for i, w in enumerate(walls) if w.height_from == "points"]
+    raised = ("points", "wall_top") if lower_bounds else ("points",)
+    todo = [i for i, w in enumerate(walls) if w.height_from in raised]
     faces = []
     for i in todo:
         w = walls[i]
@@ -312,12 +356,14 @@ def sky_tops(walls: list[Wall], views: list[View], heads: dict, options: WallOpt
     for i, fh in zip(todo, hits):
         # A ray goes up exactly when it meets the face above its camera.
         up = [(vi, z[z > views[vi].pose.center[2]]) for vi, z in fh]
+        least = options.sky_min_views if walls[i].height_from == "points" else 1
         per_view = [float(np.median(z)) for _, z in up if len(z) >= options.boundary_min_pixels]
-        if len(per_view) < options.sky_min_views:
+        if len(per_view) < least:
             per_view = [float(np.median(z)) for _, z in fh if len(z) >= options.boundary_min_pixels]
-        if len(per_view) < options.sky_min_views:
+        if len(per_view) < least:
             continue
         edge, w = float(np.median(per_view)), walls[i]
-        if edge > w.base_z + w.height or (len(per_view) >= options.sky_lower_min_views and edge > w.base_z):
+        lowers = w.height_from == "points" and len(per_view) >= options.sky_lower_min_views
+        if edge > w.base_z + w.height or (lowers and edge > w.base_z):
             out[i] = replace(w, height=edge - w.base_z, height_from="sky")
     return out
