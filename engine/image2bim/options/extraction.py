@@ -243,6 +243,12 @@ class OrientOptions:
     over the base, not over its mask's lower edge, which noise and the floor's own mask eat into (seed
     105's noisy house: doors 1.4 and 3.4 cm short, their lower edges 1.1 px above the floor). A door
     whose foot is higher (a sill above steps) keeps its own lower edge."""
+    door_foot_fraction: float = 0.05
+    """... or by at most this share of its height over the base (a step is more). A door set back in
+    its wall has its mask's lower edge at its recessed foot, which lifted onto the wall's face reads
+    higher by the recess times the view's downward slope: the plain rooms and noisy rooms of seeds 149
+    and 150, doors 2.4-7.1 px (2.9-5.1 cm) above the floor, were 0.7-2.7 % short that way and 0.1-0.6 %
+    from the base; a facade's doors, seen from afar, were within door_foot_px already."""
     door_outlier_ratio: float = 0.2
     """Doors whose height differs from the median by more than this fraction are not used (a door
     seen only in part, or two stacked doors grouped together)."""

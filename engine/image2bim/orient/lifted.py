@@ -62,11 +62,13 @@ def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: fl
 
 def _door_height(door: dict, base: float | None, options: OrientOptions) -> float:
     """The door's height, metres at the run's scale: from its wall's ``base`` (z) when its lower edge
-    is within ``door_foot_px`` of its pixels of it or below it (it stands on the floor), else its own."""
+    is below it or above it by at most ``door_foot_px`` of its pixels or ``door_foot_fraction`` of
+    its height over the base (it stands on the floor), else its own."""
     z = door.get("z_range")
     if base is None or not z or len(z) != 2:
         return float(door["height"])
-    if float(z[0]) - base <= options.door_foot_px * float(door["pixel_m"]):
+    foot = max(options.door_foot_px * float(door["pixel_m"]), options.door_foot_fraction * (float(z[1]) - base))
+    if float(z[0]) - base <= foot:
         return float(z[1]) - base
     return float(door["height"])
 
