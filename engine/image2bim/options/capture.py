@@ -179,6 +179,12 @@ class PosesOptions:
     check_min_inliers: int = 100
     """Pairs of at least this many inliers are checked against the model (``poses.consistency``); a
     second mapping pass that makes the model contradict one is set aside (``poses.mapping``)."""
+    retries: int = 2
+    """When the model contradicts such pairs, matching and mapping run again with up to this many other
+    seeds (``seed + 1``, ...; their two-view RANSAC and the mapper's), and the model that contradicts the
+    fewest is kept (``poses._retried``; 0: never). Seed 150's apartment: a block of frames turned
+    107-114 degrees and IoU 0.55 with seed 0; none contradicted and IoU 0.995 with seed 1. Mapping
+    again on seed 0's matches left it as it was."""
     check_max_rotation_deg: float = 15.0
     """Such a pair whose own geometry turns its cameras more than this from the model's is named in the
     stage record (``contradicted_pairs``) and the run's last lines: a mis-registered apartment's pairs

@@ -14,7 +14,9 @@
 3. incremental mapping; the model with the most registered images is kept as ``ws.sfm/0``, with
    the other models joined onto it where the points they share agree (``join.py``: a walk through
    a doorway can leave each room a model of its own), and the frames still left over registered in
-   a second pass with settings for weak views.
+   a second pass with settings for weak views. When that model contradicts strongly matched pairs
+   (``consistency.py``), matching and mapping run again with other fixed seeds (``retries``) and
+   the model contradicting the fewest is kept (``_retried``).
 
 Cameras: with known intrinsics (``PosesOptions.camera`` = fx, fy, cx, cy, from ``--camera``) every
 frame shares one PINHOLE camera whose parameters stay fixed. Without them, frames of one size share a
@@ -49,8 +51,9 @@ give ``colmap_seconds``, the time spent inside pycolmap, which the bench compare
 
 from __future__ import annotations
 
+import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -146,25 +149,28 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
         return PosesResult(views, len(views), len(frames), int(counts.get("points3D", 0)), 0.0, True, True,
                            time.perf_counter() - t0, model_dir(ws), list(counts.get("unregistered", [])), counts)
 
-    if hasattr(pycolmap, "set_random_seed"):
-        pycolmap.set_random_seed(options.seed)
     ws.sfm.mkdir(parents=True, exist_ok=True)
     token = pycolmap.CancellationToken()
+    name_of = dict(zip(names, (f.name for f in frames)))
+
+    def attempt(o: PosesOptions):
+        if hasattr(pycolmap, "set_random_seed"):
+            pycolmap.set_random_seed(o.seed)
+        m = features_and_matches(ws, frames, o, fingerprint, progress, token)
+        progress.update(0.5, None, "mapping")
+
+        def checker(model):
+            return contradicted_pairs(m.database, model, name_of, o.check_min_inliers, o.check_max_rotation_deg)
+
+        return m, incremental_map(ws, m.database, image_dir, frames, o, progress, token, checker), checker
+
     try:
         with cancel_watch(progress, token), colmap_log(pycolmap, options.verbose):
-            match = features_and_matches(ws, frames, options, fingerprint, progress, token)
-            progress.update(0.5, None, "mapping")
-            name_of = dict(zip(names, (f.name for f in frames)))
-
-            def checker(model):
-                return contradicted_pairs(match.database, model, name_of, options.check_min_inliers,
-                                          options.check_max_rotation_deg)
-
-            mapped = incremental_map(ws, match.database, image_dir, frames, options, progress, token, checker)
+            match, mapped, retries, retry_seconds = _retried(ws, attempt, options)
     except InterruptedError as exc:  # how pycolmap reports a cancelled token
         raise Cancelled("cancelled during poses") from exc
     progress.check_cancelled()
-    colmap_seconds = (0.0 if match.reused else match.colmap_seconds) + mapped.seconds
+    colmap_seconds = (0.0 if match.reused else match.colmap_seconds) + mapped.seconds + retry_seconds
     rec = mapped.model
 
     registered = rec.num_reg_images() if rec is not None else 0
@@ -202,7 +208,7 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
               "feature_size": match.feature_size, "features_per_image": match.features_per_image,
               "feature_workers": match.workers, "pairs_tried": match.pairs_tried,
               "pairs_verified": match.pairs_verified, "pairs_skipped": match.pairs_skipped,
-              "contradicted_pairs": contradicted,
+              "contradicted_pairs": contradicted, "retries": retries,
               "second_pass_rejected": mapped.second_pass_rejected or [],
               "registered_first_pass": mapped.first_pass, "registered_joined": mapped.joined_images,
               "joined_models": [j.as_dict() for j in mapped.joined], "join_set_aside": list(mapped.join_set_aside),
@@ -213,6 +219,66 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     record_stage(ws, STAGE, fingerprint, [ws.poses_json, model_dir(ws)], seconds, counts)
     return PosesResult(views, registered, len(frames), rec.num_points3D(), colmap_seconds, match.reused, False,
                        seconds, model_dir(ws), unregistered, counts)
+
+
+def _retried(ws, attempt, options: PosesOptions) -> tuple[object, object, list[dict], float]:
+    """``attempt(options)`` (features, matches and mapping: ``(match, mapping, checker)``), again with
+    seeds ``seed + 1`` .. ``seed + retries`` while the model contradicts strongly matched pairs
+    (``checker``, ``consistency.contradicted_pairs``); returns the kept match and mapping (the model
+    contradicting the fewest pairs, then registering the most frames, the earlier at a tie), what
+    each retry gave, and the seconds pycolmap spent in the attempts not kept.
+
+    Incremental mapping can hang a block of frames on a weak link and place it turned: seed 150's
+    apartment had frames 7-9 turned 107-114 degrees against pairs of up to 882 inliers, one room
+    missing and a 9 m wall (IoU 0.55). Mapping again on the same matches with other seeds did not
+    change that (8 pairs contradicted each time); the matches verified with another seed (its
+    two-view RANSAC) gave models that contradicted none (IoU 0.995 and 0.998, every window and door).
+    A run whose model contradicts nothing runs once, as before; the retries' seeds are fixed, so a
+    rerun repeats them exactly. Each attempt's database is kept aside under its seed until one is
+    chosen, which is put back as ``sfm/database.db``."""
+    match, mapped, checker = attempt(options)
+    pairs = checker(mapped.model) if mapped.model is not None else []
+    if not pairs or options.retries <= 0:
+        return match, mapped, [], 0.0
+
+    def score(run, contradicted):
+        return (len(contradicted), -(run.model.num_reg_images() if run.model is not None else 0))
+
+    def seconds(m, run):
+        return (0.0 if m.reused else m.colmap_seconds) + run.seconds
+
+    kinds = ("db", "db-wal", "db-shm", "json")  # SQLite's journal files go with their database
+
+    def aside(seed):
+        return [ws.sfm / f"database.seed{seed}.{ext}" for ext in kinds]
+
+    files = [ws.sfm / f"database.{ext}" for ext in kinds]
+    best = (match, mapped, pairs, options.seed)
+    tries, spent = [], seconds(match, mapped)
+    for k in range(1, options.retries + 1):
+        for f, g in zip(files, aside(options.seed + k - 1)):  # the last attempt's, kept aside
+            if f.exists():
+                os.replace(f, g)
+        seed = options.seed + k
+        m, run, chk = attempt(replace(options, seed=seed))
+        contradicted = chk(run.model) if run.model is not None else []
+        tries.append({"seed": seed, "registered": run.model.num_reg_images() if run.model is not None else 0,
+                      "contradicted_pairs": len(contradicted), "seconds": round(seconds(m, run), 3)})
+        spent += seconds(m, run)
+        if run.model is not None and score(run, contradicted) < score(best[1], best[2]):
+            best = (m, run, contradicted, seed)
+        if not contradicted:
+            break
+    if best[3] != seed:  # put the kept attempt's database back; the others go
+        for f in files:
+            f.unlink(missing_ok=True)
+        for f, g in zip(files, aside(best[3])):
+            if g.exists():
+                os.replace(g, f)
+    for s in range(options.seed, seed + 1):
+        for g in aside(s):
+            g.unlink(missing_ok=True)
+    return best[0], best[1], tries, spent - seconds(best[0], best[1])
 
 
 __all__ = ["PosesResult", "check_options", "common_folder", "estimate_poses"]
