@@ -124,6 +124,21 @@ def test_a_plan_with_one_free_end_has_the_wall_whose_line_it_lies_on_go_on_to_it
     assert close_last_gap(closed + [stub], WallOptions()) == closed + [stub]
 
 
+def test_a_plan_with_one_free_end_past_a_corner_has_it_go_back_to_the_corner():
+    """Seed 152's facade, rerun with another seed: the front wall ends on the side wall's line at
+    y = -6.72, and the side wall runs on 0.59 m past it, to nothing. That end goes back to the corner."""
+    from image2bim.walls.tidy import close_last_gap
+
+    walls = [wall("w0", (15.83, -6.72), (-15.84, -6.72)), wall("w1", (15.83, 6.71), (15.83, -7.31)),
+             wall("w2", (-15.84, 6.71), (15.83, 6.71)), wall("w3", (-15.84, -6.72), (-15.84, 6.71))]
+    out = {w.id: w for w in close_last_gap(walls, WallOptions())}
+    assert np.allclose(out["w1"].end, (15.83, -6.72)) and np.allclose(out["w1"].start, (15.83, 6.71))
+    assert [out[k] for k in ("w0", "w2", "w3")] == [walls[0], walls[2], walls[3]]
+    # Farther past the corner than corner_extend_m (2 m): a wall of its own, left as it is.
+    long = [walls[0], wall("w1", (15.83, 6.71), (15.83, -9.0)), *walls[2:]]
+    assert close_last_gap(long, WallOptions()) == long
+
+
 def test_walls_are_numbered_from_the_plans_bottom_counter_clockwise_whichever_way_a_hair_tips_them():
     """A rectangle's side walls have their middles exactly level with the plan's middle: a
     millimetre up or down must not renumber the walls (the count used to start at -x)."""

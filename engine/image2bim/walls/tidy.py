@@ -186,6 +186,11 @@ def close_last_gap(walls: list[Wall], options: WallOptions) -> list[Wall]:
       apartment with the paper's palette (no floor class, so no floor line) lost 3.1 m of its outer
       wall past a partition's foot, and with it a room (IoU 0.74).
 
+    - Exactly one end is free, and its wall runs on past a corner: another wall's end lies on its
+      line, behind the free end by at most ``corner_extend_m``. The free end goes back to that
+      corner. Seed 152's facade, rerun with another seed, had a side wall 0.59 m past the corner its
+      front wall ended on, and the repeat bench measured the layout 44 cm apart.
+
     ``close_corners`` caps such a move at ``corner_extend_m``, or at the moving wall's own length,
     since a wall end on another wall's line can be chance. With every other end of the plan joined,
     the last gap is the evidence: on an L-shaped room with noisy masks (seed 115) the points found
@@ -196,7 +201,8 @@ def close_last_gap(walls: list[Wall], options: WallOptions) -> list[Wall]:
             if all(_distance_to(end_of(walls[i], which)[0], w) > options.corner_snap_m
                    for k, w in enumerate(walls) if k != i)]
     if len(free) == 1:
-        return _extend_to_last_end(walls, free[0], options)
+        out = _extend_to_last_end(walls, free[0], options)
+        return out if out is not walls else _trim_past_corner(walls, free[0], options)
     if len(free) != 2 or free[0][0] == free[1][0]:
         return walls
     sin_min = math.sin(math.radians(options.snap_min_angle_deg))
@@ -230,6 +236,25 @@ def _extend_to_last_end(walls: list[Wall], last: tuple[int, str], options: WallO
         return walls
     _, i, a, meet = best
     return _meet(walls, i, a, j, b, meet)
+
+
+def _trim_past_corner(walls: list[Wall], last: tuple[int, str], options: WallOptions) -> list[Wall]:
+    """``close_last_gap`` with one free end ``last`` (wall index, which end) past a corner: the other
+    wall's end on its line nearest behind it, at most ``corner_extend_m`` back, becomes its end."""
+    sin_min = math.sin(math.radians(options.snap_min_angle_deg))
+    j, b = last
+    q, e = end_of(walls[j], b)
+    other, _ = end_of(walls[j], "end" if b == "start" else "start")
+    best = None
+    for i, a in ((i, a) for i in range(len(walls)) if i != j for a in ("start", "end")):
+        p, d = end_of(walls[i], a)
+        if _parallel(d, e, sin_min):
+            continue
+        back, off = _along_and_off(q, -e, p)
+        if 0.0 < back <= options.corner_extend_m and off <= options.corner_on_line_m \
+                and back < float((q - other) @ e) and (best is None or back < best[0]):
+            best = (back, q - back * e)
+    return walls if best is None else [replace_end(w, b, best[1]) if k == j else w for k, w in enumerate(walls)]
 
 
 def _distance_to(p: np.ndarray, w: Wall) -> float:
