@@ -47,15 +47,15 @@ def _ws(tmp_path):
 def test_a_model_that_contradicts_nothing_runs_once(tmp_path):
     ws = _ws(tmp_path)
     attempt, seeds = _attempts(ws, {0: (90, 0)})
-    match, run, tries, spent = _retried(ws, attempt, PosesOptions())
+    match, run, pairs, tries, spent = _retried(ws, attempt, PosesOptions())
     assert seeds == [0] and tries == [] and spent == 0.0 and run.model.contradicted == 0
 
 
 def test_the_retries_stop_at_a_model_that_contradicts_nothing_and_its_database_stays(tmp_path):
     ws = _ws(tmp_path)
     attempt, seeds = _attempts(ws, {0: (90, 8), 1: (90, 0), 2: (90, 0)})
-    match, run, tries, spent = _retried(ws, attempt, PosesOptions())
-    assert seeds == [0, 1] and run.model.contradicted == 0
+    match, run, pairs, tries, spent = _retried(ws, attempt, PosesOptions())
+    assert seeds == [0, 1] and run.model.contradicted == 0 and pairs == []
     assert tries == [{"seed": 1, "registered": 90, "contradicted_pairs": 0, "seconds": 15.0}]
     assert spent == 15.0  # seed 0's attempt, not kept
     assert (ws.sfm / "database.db").read_text() == "seed 1"
@@ -65,8 +65,8 @@ def test_the_retries_stop_at_a_model_that_contradicts_nothing_and_its_database_s
 def test_the_fewest_contradictions_win_then_the_most_frames_and_the_winners_database_comes_back(tmp_path):
     ws = _ws(tmp_path)
     attempt, seeds = _attempts(ws, {5: (90, 5), 6: (88, 2), 7: (90, 3)})
-    match, run, tries, _ = _retried(ws, attempt, replace(PosesOptions(), seed=5))
-    assert seeds == [5, 6, 7] and run.model.registered == 88
+    match, run, pairs, tries, _ = _retried(ws, attempt, replace(PosesOptions(), seed=5))
+    assert seeds == [5, 6, 7] and run.model.registered == 88 and len(pairs) == 2
     assert [t["contradicted_pairs"] for t in tries] == [2, 3]
     assert (ws.sfm / "database.db").read_text() == "seed 6" and '"seed": 6' in (ws.sfm / "database.json").read_text()
     assert sorted(p.name for p in ws.sfm.iterdir()) == ["database.db", "database.json"]
@@ -79,8 +79,8 @@ def test_the_fewest_contradictions_win_then_the_most_frames_and_the_winners_data
             (ws.sfm / "database.db-wal").write_text("seed 2's journal")
         return out
 
-    _, run, tries, _ = _retried(ws, with_journal, PosesOptions())
+    _, run, pairs, tries, _ = _retried(ws, with_journal, PosesOptions())
     assert len(tries) == 2 and (ws.sfm / "database.db").read_text() == "seed 0"
     assert sorted(p.name for p in ws.sfm.iterdir()) == ["database.db", "database.json"]
     attempt, seeds = _attempts(ws, {0: (90, 2)})
-    assert _retried(ws, attempt, replace(PosesOptions(), retries=0))[2] == [] and seeds == [0]
+    assert _retried(ws, attempt, replace(PosesOptions(), retries=0))[3] == [] and seeds == [0]

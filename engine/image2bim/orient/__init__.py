@@ -137,10 +137,11 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     views = load_views(ws) if ws.poses_json.exists() else []
     rng = np.random.default_rng(options.seed)
     pts = cloud.points.astype(float)
+    frame_list = load_frame_list(ws) if ws.frames_json.exists() else None
     labels = cloud.labels
     labelled_floor = int((labels == FLOOR).sum())
-    if labelled_floor < options.min_surface_points and ws.frames_json.exists() \
-            and foot_label(load_frame_list(ws).label_format) == BACKGROUND:
+    if labelled_floor < options.min_surface_points and frame_list is not None \
+            and foot_label(frame_list.label_format) == BACKGROUND:
         labels = _floor_from_background(pts, labels, views, options)
     wall_pts = pts[labels == WALL]
     floor_pts = pts[labels == FLOOR]
@@ -153,7 +154,7 @@ def orient_and_scale(ws: Workspace, options: OrientOptions = OrientOptions(),
     # A scan's stations are written as upright views in the file's own z (ingest.stations): that is
     # an assumption, not a measurement, and a cloud in another frame (an export rotated any way)
     # would have its up flipped by them. Only photos' cameras say where up is.
-    from_photos = not ws.frames_json.exists() or load_frame_list(ws).kind != "cloud"
+    from_photos = frame_list is None or frame_list.kind != "cloud"
     cameras_up = camera_up(views) if from_photos else None
     progress.update(0.4, message="up")
     up = estimate_up(wall_n, flat_n, cameras_up, options)

@@ -166,7 +166,7 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
 
     try:
         with cancel_watch(progress, token), colmap_log(pycolmap, options.verbose):
-            match, mapped, retries, retry_seconds = _retried(ws, attempt, options)
+            match, mapped, contradicted, retries, retry_seconds = _retried(ws, attempt, options)
     except InterruptedError as exc:  # how pycolmap reports a cancelled token
         raise Cancelled("cancelled during poses") from exc
     progress.check_cancelled()
@@ -194,9 +194,8 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     placed = {v.name for v in views}
     unregistered = [f.name for f in frames if f.name not in placed]
 
-    # Checked before anything is written: the record names pairs the model contradicts (it changes nothing).
-    contradicted = contradicted_pairs(match.database, rec, name_of, options.check_min_inliers,
-                                      options.check_max_rotation_deg)
+    # ``contradicted``: the pairs the kept model contradicts, checked before anything is written (the
+    # record names them; beyond the retries, they change nothing).
     write_model(ws, rec)
     write_views(ws, views, distortion)
     seconds = time.perf_counter() - t0
@@ -221,12 +220,13 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
                        seconds, model_dir(ws), unregistered, counts)
 
 
-def _retried(ws, attempt, options: PosesOptions) -> tuple[object, object, list[dict], float]:
+def _retried(ws, attempt, options: PosesOptions) -> tuple[object, object, list[dict], list[dict], float]:
     """``attempt(options)`` (features, matches and mapping: ``(match, mapping, checker)``), again with
     seeds ``seed + 1`` .. ``seed + retries`` while the model contradicts strongly matched pairs
     (``checker``, ``consistency.contradicted_pairs``); returns the kept match and mapping (the model
-    contradicting the fewest pairs, then registering the most frames, the earlier at a tie), what
-    each retry gave, and the seconds pycolmap spent in the attempts not kept.
+    contradicting the fewest pairs, then registering the most frames, the earlier at a tie), the
+    pairs its model contradicts, what each retry gave, and the seconds pycolmap spent in the
+    attempts not kept.
 
     Incremental mapping can hang a block of frames on a weak link and place it turned: seed 150's
     apartment had frames 7-9 turned 107-114 degrees against pairs of up to 882 inliers, one room
@@ -239,7 +239,7 @@ def _retried(ws, attempt, options: PosesOptions) -> tuple[object, object, list[d
     match, mapped, checker = attempt(options)
     pairs = checker(mapped.model) if mapped.model is not None else []
     if not pairs or options.retries <= 0:
-        return match, mapped, [], 0.0
+        return match, mapped, pairs, [], 0.0
 
     def score(run, contradicted):
         return (len(contradicted), -(run.model.num_reg_images() if run.model is not None else 0))
@@ -278,7 +278,7 @@ def _retried(ws, attempt, options: PosesOptions) -> tuple[object, object, list[d
     for s in range(options.seed, seed + 1):
         for g in aside(s):
             g.unlink(missing_ok=True)
-    return best[0], best[1], tries, spent - seconds(best[0], best[1])
+    return best[0], best[1], best[2], tries, spent - seconds(best[0], best[1])
 
 
 __all__ = ["PosesResult", "check_options", "common_folder", "estimate_poses"]
