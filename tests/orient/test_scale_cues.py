@@ -140,3 +140,47 @@ def test_printed_markers_in_a_rendered_room_give_the_scale(tmp_path):
     assert abs(cue.factor - 1.0) < 2 * cue.relative_uncertainty and cue.relative_uncertainty < 0.01
     none, why = marker_cue(views, images, 0.25, OrientOptions(marker_dictionary="DICT_6X6_250"))
     assert none is None and why == "marker: no DICT_6X6_250 marker found in 24 views"
+
+
+def _antialiased_marker(cells, centre, side_px, angle, shape=(90, 90), supersample=4):
+    """A grey image of a marker (``cells`` as ``synth.extras.marker_cells``, white margin included)
+    whose black square is ``side_px`` wide, turned by ``angle`` radians, each pixel the mean of
+    ``supersample``² point samples as a camera's pixel integrates light; and the black square's true
+    corners (COLMAP pixels, centres at +0.5)."""
+    n = len(cells)
+    sheet = side_px * n / (n - 2)
+    rot = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+    acc = np.zeros(shape)
+    for k in range(supersample ** 2):
+        dx, dy = (k % supersample + 0.5) / supersample, (k // supersample + 0.5) / supersample
+        xx, yy = np.meshgrid(np.arange(shape[1]) + dx, np.arange(shape[0]) + dy)
+        q = (np.stack([xx.ravel() - centre[0], yy.ravel() - centre[1]]).T @ rot) / sheet * n + n / 2
+        inside = (q >= 0).all(axis=1) & (q < n).all(axis=1)
+        value = np.full(len(q), 138.0)  # the wall around the sheet
+        cell = np.clip(np.floor(q[inside]).astype(int), 0, n - 1)
+        value[inside] = np.where(cells[cell[:, 1], cell[:, 0]] > 0, 206.0, 11.0)
+        acc += value.reshape(shape)
+    square = (np.array([[1, 1], [n - 1, 1], [n - 1, n - 1], [1, n - 1]], float) - n / 2) / n * sheet
+    return (acc / supersample ** 2 + 0.5).astype(np.uint8), square @ rot.T + centre
+
+
+def test_a_small_blurred_marker_is_measured_at_its_edges_not_inside_them():
+    """16 px per edge, antialiased, turned up to 0.3 rad: the edges found give the square's size
+    within 0.15 % on average and its corners within 0.2 px in the median (profiles laid once across
+    OpenCV's inward corners read 0.7 % small, corners 0.29 px off)."""
+    from image2bim.orient.markers import detect
+    from image2bim.synth.extras import marker_cells
+
+    rng = np.random.default_rng(3)
+    errors, corner_errors = [], []
+    for _ in range(12):
+        img, truth = _antialiased_marker(marker_cells(0), 45 + rng.uniform(-1, 1, 2), 16.0, rng.uniform(-0.3, 0.3))
+        found = detect(img, "DICT_4X4_50").get(0)
+        if found is None:  # OpenCV's own detection misses some small turned markers
+            continue
+        truth = truth[[int(np.argmin(np.linalg.norm(truth - c, axis=1))) for c in found]]
+        side = np.mean([np.linalg.norm(found[(k + 1) % 4] - found[k]) for k in range(4)])
+        true_side = np.mean([np.linalg.norm(truth[(k + 1) % 4] - truth[k]) for k in range(4)])
+        errors.append(side / true_side - 1.0)
+        corner_errors.append(np.max(np.linalg.norm(found - truth, axis=1)))
+    assert len(errors) >= 8 and abs(np.mean(errors)) < 0.0015 and np.median(corner_errors) < 0.2

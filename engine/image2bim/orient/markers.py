@@ -48,7 +48,7 @@ def detect(gray: np.ndarray, dictionary: str) -> dict[int, np.ndarray]:
     return {k: v for k, v in out.items() if v is not None}
 
 
-def refine_corners(gray: np.ndarray, corners: np.ndarray, cells: int) -> np.ndarray | None:
+def refine_corners(gray: np.ndarray, corners: np.ndarray, cells: int, passes: int = 3) -> np.ndarray | None:
     """(4, 2) corners (COLMAP pixels) from lines fitted to the marker's four outer edges, or None.
 
     OpenCV's sub-pixel corner search pulls each corner about 0.3 px into the black square (measured
@@ -56,65 +56,87 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray, cells: int) -> np.ndar
     the middle 60 % of each side the grey profile across the edge (half a cell each way: white
     margin outside, black border inside) gives where it crosses halfway between its dark and its
     light level; a line through those crossings is the edge, and adjacent edges meet at a corner.
+    The profiles are then laid again across the edges found, ``passes`` times in all: laid across
+    OpenCV's inward corners, a profile's light end still lies on a blurred edge's ramp, so its
+    light level reads low and the edge comes out inside (half a percent of the size at 16 px per
+    edge on antialiased renders); centred on the edge, the two ends' errors cancel.
     ``cells``: the marker's width in cells, its black border included.
     """
     img = gray.astype(np.float64)
+    refined = np.asarray(corners, dtype=float)
+    # OpenCV's corners can be most of a cell inside (2 px at 18 px per edge, seen on perspective
+    # renders); a corner further than that from them has run off onto another edge.
+    side = float(np.mean(np.linalg.norm(refined - np.roll(refined, 1, axis=0), axis=1)))
+    reach = max(2.0, side / cells)
+    for _ in range(passes):
+        lines = [_edge_line(img, refined, k, cells) for k in range(4)]
+        if any(line is None for line in lines):
+            return None
+        meets = []
+        for k in range(4):  # corner k is where side k-1 and side k meet
+            (p, d), (q, e) = lines[k - 1], lines[k]
+            cross = d[0] * e[1] - d[1] * e[0]
+            if abs(cross) < 1e-6:
+                return None
+            r = q - p
+            meets.append(p + (r[0] * e[1] - r[1] * e[0]) / cross * d)
+        refined = np.array(meets)
+        if np.max(np.linalg.norm(refined - corners, axis=1)) >= reach:
+            return None
+    return refined
+
+
+def _sample(img: np.ndarray, xy: np.ndarray) -> np.ndarray | None:
+    """Bilinear grey values at COLMAP pixel coordinates (centres at +0.5); None off the image."""
     h, w = img.shape
+    x, y = xy[..., 0] - 0.5, xy[..., 1] - 0.5
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    if x0.min() < 0 or y0.min() < 0 or x0.max() >= w - 1 or y0.max() >= h - 1:
+        return None
+    fx, fy = x - x0, y - y0
+    return (img[y0, x0] * (1 - fx) * (1 - fy) + img[y0, x0 + 1] * fx * (1 - fy)
+            + img[y0 + 1, x0] * (1 - fx) * fy + img[y0 + 1, x0 + 1] * fx * fy)
 
-    def sample(xy):  # bilinear, COLMAP pixel coordinates (centres at +0.5)
-        x, y = xy[..., 0] - 0.5, xy[..., 1] - 0.5
-        x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
-        if x0.min() < 0 or y0.min() < 0 or x0.max() >= w - 1 or y0.max() >= h - 1:
-            return None
-        fx, fy = x - x0, y - y0
-        return (img[y0, x0] * (1 - fx) * (1 - fy) + img[y0, x0 + 1] * fx * (1 - fy)
-                + img[y0 + 1, x0] * (1 - fx) * fy + img[y0 + 1, x0 + 1] * fx * fy)
 
-    centre = corners.mean(axis=0)
-    lines = []
-    for k in range(4):
-        a, b = corners[k], corners[(k + 1) % 4]
-        side = np.linalg.norm(b - a)
-        along = (b - a) / side
-        out = np.array([along[1], -along[0]])
-        if (0.5 * (a + b) - centre) @ out < 0:
-            out = -out
-        half = max(0.5 * side / cells, 1.0)  # half a cell, pixels
-        ts = np.linspace(0.2, 0.8, max(5, int(0.6 * side)))
-        offsets = np.linspace(-half, half, max(7, int(8 * half)))
-        pts = (a[None, None, :] + (b - a)[None, None, :] * ts[:, None, None]
-               + out[None, None, :] * offsets[None, :, None])
-        profile = sample(pts)
-        if profile is None:
-            return None
-        crossings = []
-        for t, prof in zip(ts, profile):
-            dark, light = prof[: len(prof) // 3].mean(), prof[-(len(prof) // 3):].mean()
-            if light - dark < 20.0:  # no edge here (glare, occlusion)
-                continue
-            level = 0.5 * (dark + light)
-            above = np.nonzero(prof >= level)[0]
-            if not len(above) or above[0] == 0:
-                continue
-            i = above[0]
-            f = (level - prof[i - 1]) / max(prof[i] - prof[i - 1], 1e-9)
-            crossings.append(a + (b - a) * t + out * (offsets[i - 1] + f * (offsets[i] - offsets[i - 1])))
-        if len(crossings) < 3:
-            return None
-        c = np.array(crossings)
-        m = c.mean(axis=0)
-        _, _, vt = np.linalg.svd(c - m)
-        lines.append((m, vt[0]))
-    refined = []
-    for k in range(4):  # corner k is where side k-1 and side k meet
-        (p, d), (q, e) = lines[k - 1], lines[k]
-        cross = d[0] * e[1] - d[1] * e[0]
-        if abs(cross) < 1e-6:
-            return None
-        r = q - p
-        refined.append(p + (r[0] * e[1] - r[1] * e[0]) / cross * d)
-    refined = np.array(refined)
-    return refined if np.max(np.linalg.norm(refined - corners, axis=1)) < 2.0 else None
+def _edge_line(img: np.ndarray, corners: np.ndarray, k: int, cells: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """The outer edge near side ``k`` (corner k to k + 1) of a marker's (4, 2) ``corners``: a point
+    on it and its unit direction (pixels), from the half-level crossings of profiles across it;
+    None when fewer than three profiles cross an edge."""
+    a, b = corners[k], corners[(k + 1) % 4]
+    side = np.linalg.norm(b - a)
+    along = (b - a) / side
+    out = np.array([along[1], -along[0]])
+    if (0.5 * (a + b) - corners.mean(axis=0)) @ out < 0:
+        out = -out
+    # Half a cell across this edge, pixels: the black border and the white margin are a cell wide
+    # across it, which on a foreshortened marker is far less than a cell along it.
+    across = 0.5 * abs((corners[(k + 2) % 4] - b) @ out) + 0.5 * abs((corners[k - 1] - a) @ out)
+    half = max(0.5 * across / cells, 1.0)
+    ts = np.linspace(0.2, 0.8, max(5, int(0.6 * side)))
+    offsets = np.linspace(-half, half, max(7, int(8 * half)))
+    pts = (a[None, None, :] + (b - a)[None, None, :] * ts[:, None, None]
+           + out[None, None, :] * offsets[None, :, None])
+    profile = _sample(img, pts)
+    if profile is None:
+        return None
+    crossings = []
+    for t, prof in zip(ts, profile):
+        dark, light = prof[: len(prof) // 3].mean(), prof[-(len(prof) // 3):].mean()
+        if light - dark < 20.0:  # no edge here (glare, occlusion)
+            continue
+        level = 0.5 * (dark + light)
+        above = np.nonzero(prof >= level)[0]
+        if not len(above) or above[0] == 0:
+            continue
+        i = above[0]
+        f = (level - prof[i - 1]) / max(prof[i] - prof[i - 1], 1e-9)
+        crossings.append(a + (b - a) * t + out * (offsets[i - 1] + f * (offsets[i] - offsets[i - 1])))
+    if len(crossings) < 3:
+        return None
+    c = np.array(crossings)
+    m = c.mean(axis=0)
+    _, _, vt = np.linalg.svd(c - m)
+    return m, vt[0]
 
 
 def _projection(view: View) -> np.ndarray:
