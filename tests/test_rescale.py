@@ -83,11 +83,11 @@ def test_the_doors_measured_on_the_walls_scale_an_unscaled_run_and_are_remembere
 
     ws, scene = unscaled_run
     door_h = json.loads((scene.out_dir / "scene.json").read_text())["door_height_m"]
-    # Sfm units (unscaled); a door on the floor is its top over its wall's base (door_foot_px).
+    # Sfm units (unscaled); the openings stage set the doors' feet on their walls' bases (on_floor).
     bases = {w["id"]: w["base_z"] for w in json.loads(ws.walls_json.read_text())["walls"]}
     doors = json.loads(ws.openings_json.read_text())["doors"]
-    heights = [d["z_range"][1] - bases[d["host_wall_id"]]
-               if d["z_range"][0] - bases[d["host_wall_id"]] <= 3.0 * d["pixel_m"] else d["height"] for d in doors]
+    assert all(d["z_range"][0] == pytest.approx(bases[d["host_wall_id"]], abs=1e-4) for d in doors)
+    heights = [d["height"] for d in doors]
     orient_opts, walls_opts, openings_opts = OrientOptions(door_height_m=door_h), WallOptions(), OpeningOptions()
     assert lifted_memo(ws, orient_opts, walls_opts, openings_opts) == ((), False)
     cue = lifted_doors(ws, orient_opts, walls_opts, openings_opts)

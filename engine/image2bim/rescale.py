@@ -213,9 +213,8 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     # on seed 116 (a door whose top one photo showed) and said 3.5 %.
     hosts = {w.id: w for w in load_walls(ws)}
     doors = [d for d in load_openings(ws).doors if d.get("host_wall_id") in hosts]
-    bases = {d.get("id"): hosts[d["host_wall_id"]].base_z for d in doors}
     before = load_alignment(ws)
-    cue = lifted_door_cue(doors, before.scale_factor, orient_options.door_height_m, orient_options, bases)
+    cue = lifted_door_cue(doors, before.scale_factor, orient_options.door_height_m, orient_options)
     if cue is None:
         record_stage(ws, LIFTED, stamp, [ws.alignment_json], time.perf_counter() - t0,
                      {"cue": None, "applied": False, "change_pct": None})

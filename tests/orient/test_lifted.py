@@ -76,19 +76,3 @@ def test_a_door_whose_views_disagree_carries_their_spread():
     # No edge with a spread of its own: the bias is all.
     bare = dict(_door(0, 2.05), edge_se_m=[None] * 4, views=5)
     assert lifted_door_cue([bare], 0.5, 2.10, OrientOptions()).relative_uncertainty == pytest.approx(bias)
-
-
-def test_a_door_on_the_floor_is_measured_from_its_walls_base_and_one_on_a_sill_from_its_own_foot():
-    """Noise eats a door's lower edge where it meets the floor: seed 105's noisy house read 1.1 px high."""
-    on_floor = dict(_door(0, 1.982, pixel=0.037), z_range=[0.0399, 2.0219])
-    cue = lifted_door_cue([on_floor], 0.5, 2.05, OrientOptions(), {"door0": 0.0003})
-    assert cue.detail["doors"][0]["height_sfm"] == pytest.approx((2.0219 - 0.0003) / 0.5)
-    # Without its wall's base, or with the foot 4 px up (a sill), the door's own edges count.
-    assert lifted_door_cue([on_floor], 0.5, 2.05, OrientOptions()).detail["doors"][0]["height_sfm"] == \
-        pytest.approx(1.982 / 0.5)
-    on_sill = dict(_door(0, 1.90, pixel=0.037), z_range=[0.15, 2.05])
-    cue = lifted_door_cue([on_sill], 0.5, 2.05, OrientOptions(), {"door0": 0.0})
-    assert cue.detail["doors"][0]["height_sfm"] == pytest.approx(1.90 / 0.5)
-    below = dict(_door(0, 2.10, pixel=0.037), z_range=[-0.05, 2.05])  # a mask that bled onto the floor
-    assert lifted_door_cue([below], 0.5, 2.05, OrientOptions(), {"door0": 0.0}).detail["doors"][0][
-        "height_sfm"] == pytest.approx(2.05 / 0.5)

@@ -57,7 +57,7 @@ from ..options import OpeningOptions, in_world_units
 from ..progress import Progress
 from ..stages import fingerprint, is_fresh, record_stage
 from ..workspace import Workspace
-from .boxes import ID_PREFIX
+from .boxes import ID_PREFIX, on_floor
 from .dbscan import dbscan_openings
 from .lift import lift_openings
 from .wall_face import WallFace
@@ -111,6 +111,8 @@ def extract_openings(ws: Workspace, options: OpeningOptions = OpeningOptions(),
     else:
         found, dropped = lift_openings(ws, walls, options, progress)
 
+    faces = {w.id: w for w in walls}
+    found = [on_floor(op, faces[op["host_wall_id"]], options) if op.get("host_wall_id") in faces else op for op in found]
     by_kind = {"window": [], "door": []}
     for op in reading_order(found, [w.id for w in walls]):
         kind = op.pop("kind")

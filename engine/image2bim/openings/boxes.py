@@ -24,6 +24,25 @@ def box_entry(kind: str, wall: WallFace, u0: float, u1: float, z0: float, z1: fl
     return entry
 
 
+def on_floor(entry: dict, wall: WallFace, options: OpeningOptions) -> dict:
+    """A door ``entry`` standing on the floor with its foot on its ``wall``'s base; any other entry
+    as it is. A door stands on the floor when its lower edge lies below the base or above it by at
+    most ``door_foot_px`` of its pixels (``pixel_m``, when it has one) or ``door_foot_fraction`` of
+    its height over the base: what the masks show of a door's foot is eaten into by noise and by
+    the floor's own mask, or is its leaf's foot set back behind the face, and a modeller's door sits
+    on the floor."""
+    if entry.get("kind") != "door":
+        return entry
+    z0, z1 = entry["z_range"]
+    base = wall.base_z
+    reach = max(options.door_foot_px * float(entry.get("pixel_m") or 0.0), options.door_foot_fraction * (z1 - base))
+    if z0 == base or z0 - base > reach or z1 <= base:
+        return entry
+    centre = list(entry["center"])
+    centre[2] += 0.5 * (base - z0)  # world z is up: the middle moves by half the foot's move
+    return {**entry, "center": rounded(centre), "height": rounded(z1 - base), "z_range": rounded([base, z1])}
+
+
 def rounded(x, nd: int = 4):
     if isinstance(x, (list, tuple, np.ndarray)):
         return [round(float(v), nd) for v in x]

@@ -237,18 +237,6 @@ class OrientOptions:
     """A door edge read off the masks may be off by this many pixels in every view alike (how the
     outline's anti-aliased pixels were thresholded): averaging views does not remove it, so it is
     added to the door cue's error as a systematic part (not in the paper)."""
-    door_foot_px: float = 3.0
-    """A door lifted onto a wall (``orient.lifted``) whose lower edge lies at most this many of its
-    pixels (``pixel_m``) above its wall's base, or below it, stands on the floor: its height is its top
-    over the base, not over its mask's lower edge, which noise and the floor's own mask eat into (seed
-    105's noisy house: doors 1.4 and 3.4 cm short, their lower edges 1.1 px above the floor). A door
-    whose foot is higher (a sill above steps) keeps its own lower edge."""
-    door_foot_fraction: float = 0.05
-    """... or by at most this share of its height over the base (a step is more). A door set back in
-    its wall has its mask's lower edge at its recessed foot, which lifted onto the wall's face reads
-    higher by the recess times the view's downward slope: the plain rooms and noisy rooms of seeds 149
-    and 150, doors 2.4-7.1 px (2.9-5.1 cm) above the floor, were 0.7-2.7 % short that way and 0.1-0.6 %
-    from the base; a facade's doors, seen from afar, were within door_foot_px already."""
     door_outlier_ratio: float = 0.2
     """Doors whose height differs from the median by more than this fraction are not used (a door
     seen only in part, or two stacked doors grouped together)."""
@@ -453,6 +441,20 @@ class OpeningOptions:
     depth_percentile: float = 10.0
     """Depth = minus this percentile of the opening points' signed distances to the face (robust to
     stray points; the paper: the bounding box's extent)."""
+    door_foot_px: float = 3.0
+    """A door whose lower edge lies at most this many of its pixels (``pixel_m``, lifted doors) above
+    its wall's base, or below it, stands on the floor: its foot is set on the base, so its height is
+    its top over the base (the door-height cue measured on the walls, ``orient.lifted``, reads that),
+    not over its mask's lower edge, which noise and the floor's own mask eat into (seed 105's noisy
+    house: doors 1.4 and 3.4 cm short, their lower edges 1.1 px above the floor). A door whose foot
+    is higher (a sill above steps) keeps its own lower edge."""
+    door_foot_fraction: float = 0.05
+    """... or by at most this share of its height over the base (a step is more; the only rule for
+    doors without ``pixel_m``). A door set back in its wall has its mask's lower edge at its recessed
+    foot, which lifted onto the wall's face reads higher by the recess times the view's downward
+    slope: the plain rooms and noisy rooms of seeds 149 and 150, doors 2.4-7.1 px (2.9-5.1 cm) above
+    the floor, were 0.7-2.7 % short that way and 0.1-0.6 % from the base; a facade's doors, seen from
+    afar, were within door_foot_px already."""
     lift_depth_from_cloud: bool = True
     """``lift``: measure each opening's depth from the labelled cloud's points of its class inside it."""
     min_depth_points: int = 10

@@ -7,7 +7,8 @@ cue was off by 1.3 to 25.7 % while it said 3-19 %. The openings stage lifts each
 outline onto its wall's face (``openings.lift``), where a doorway is an outline on a plane, not a
 cloud: the same doors' heights came within 0.5 % there.
 
-``lifted_door_cue`` takes the doors of ``openings.json`` (metres at the run's scale), turns their
+``lifted_door_cue`` takes the doors of ``openings.json`` (metres at the run's scale; a door that
+stands on the floor has its foot on its wall's base there, ``openings.boxes.on_floor``), turns their
 heights back into sfm units, and is ``door_height_m`` over their median, a door more than
 ``door_outlier_ratio`` off it set aside (a door seen in part; ``doors.agreeing_doors``). Its error
 adds the doors' spread (a median's standard error, ``doors.MEDIAN_SE_FACTOR``), each door's own error (the views' spread at its
@@ -28,7 +29,7 @@ from .doors import MEDIAN_SE_FACTOR, agreeing_doors
 
 
 def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: float,
-                    options: OrientOptions, bases: dict | None = None) -> ScaleCue | None:
+                    options: OrientOptions) -> ScaleCue | None:
     """``door_height_m`` over the median height of ``doors`` (``openings.json`` entries, metres at
     ``metres_per_unit``), or None when no door has both a height and ``pixel_m`` (the size of a pixel on
     its wall). The detail lists every such door as the orient stage's door cue does (``height_sfm``,
@@ -38,8 +39,7 @@ def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: fl
     usable = [d for d in doors if d.get("height", 0) > 0 and (d.get("pixel_m") or 0) > 0]
     if not usable or not metres_per_unit > 0:
         return None
-    bases = bases or {}
-    h = np.array([_door_height(d, bases.get(d.get("id")), options) / metres_per_unit for d in usable])  # sfm units
+    h = np.array([float(d["height"]) / metres_per_unit for d in usable])  # sfm units
     pixel = np.array([d["pixel_m"] / metres_per_unit for d in usable])
     keep = agreeing_doors(h, options.door_outlier_ratio)
     med = float(np.median(h[keep]))
@@ -58,19 +58,6 @@ def lifted_door_cue(doors: list[dict], metres_per_unit: float, door_height_m: fl
         {"id": d.get("id"), "height_sfm": round(float(hi), 9), "height_m": round(float(hi) * factor, 4),
          "pixel_sfm": round(float(p), 9), "used": bool(k)} for d, hi, p, k in zip(usable, h, pixel, keep)]}
     return ScaleCue("door_height", factor, math.sqrt(rel2), detail)
-
-
-def _door_height(door: dict, base: float | None, options: OrientOptions) -> float:
-    """The door's height, metres at the run's scale: from its wall's ``base`` (z) when its lower edge
-    is below it or above it by at most ``door_foot_px`` of its pixels or ``door_foot_fraction`` of
-    its height over the base (it stands on the floor), else its own."""
-    z = door.get("z_range")
-    if base is None or not z or len(z) != 2:
-        return float(door["height"])
-    foot = max(options.door_foot_px * float(door["pixel_m"]), options.door_foot_fraction * (float(z[1]) - base))
-    if float(z[0]) - base <= foot:
-        return float(z[1]) - base
-    return float(door["height"])
 
 
 def _height_se(door: dict) -> float | None:
