@@ -244,6 +244,30 @@ def test_outline_box_takes_each_edge_through_the_staircase_of_an_aslant_edge():
     assert door[2] == pytest.approx(-0.03) and door[3] == pytest.approx(2.0, abs=0.1 * px)
 
 
+def test_an_edge_is_measured_by_the_outline_at_it_not_by_an_edge_beyond_it():
+    """A door 0.8 m wide and 2.15 m tall seen aslant, the image's border cutting it along
+    u = 0.214 z: its top shows from u 0.46 to 0.8. Most strips' tops lie on the cut, so the box's top
+    comes out 0.27 m low. Its real top edge lies above that along 60 % of the box's width, and
+    counted as measuring it, the door's height took the scale 18 % off (seed 151's plain room, noisy
+    masks): only pixels near the edge found count. Its foot and its far jamb, uncut, are measured."""
+    from image2bim.openings.lift import edge_measured, outline_box
+
+    px = 0.01
+    pts, border = [], []
+    for z in np.arange(0.0, 2.15, px):
+        pts += [(0.214 * z, z), (0.8 - px, z)]  # the border's cut, the jamb
+        border += [True, False]
+    for u in np.arange(0.0, 0.8, px):
+        top = min(u / 0.214, 2.15 - px)
+        pts += [(u, top), (u, 0.0)]  # the column's top (the cut, or the door's top) and its foot
+        border += [top < 2.15 - px, False]
+    lo = np.array(pts)
+    uz, border, fp = lo + 0.5 * px, np.array(border), np.array([px, px])
+    box = outline_box(lo, lo + px, fp, lowest_bottom=True)
+    assert 1.8 < box[3] < 1.95  # the cut's median
+    assert [edge_measured(uz, border, box, fp, e) for e in range(4)] == [False, True, True, False]
+
+
 def test_first_wall_hit_is_occlusion_aware():
     """A ray meets the nearest face in front of the camera whose extent it hits, never one behind."""
     from image2bim.openings.wall_face import WallFace, first_wall_hit

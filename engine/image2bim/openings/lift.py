@@ -291,26 +291,33 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
     box = outline_box(lo_px, hi_px, footprint, lowest_bottom=kind == "door")
     valid = np.ones(4, bool)
     if border.any():
-        for e in range(4):
-            axis, other = (0, 1) if e < 2 else (1, 0)
-            lo, hi = box[2 * other], box[2 * other + 1]
-            if hi - lo < _EDGE_BINS * float(footprint[other]):
-                # A side fewer pixels long than the bins cannot show a run along most of it: the ends
-                # of a sliver the border cut, 3 pixels high, were measured in one seed's run and not
-                # in the other's, as one pixel more or less fell in a bin (2 cm of a window's width).
-                valid[e] = False
-                continue
-            # Within two pixels of the extreme, but within a quarter of the box across it: the
-            # whole of a sliver lies within two pixels of its cut side.
-            tol = min(2.0 * float(footprint[axis]), 0.25 * (box[2 * axis + 1] - box[2 * axis]))
-            extreme = (uz[:, axis] <= box[e] + tol) if e % 2 == 0 else (uz[:, axis] >= box[e] - tol)
-            inner = extreme & ~border
-            # A measured edge is a run of non-border pixels along most of the rectangle's side; a cut
-            # by the border leaves only the two corners of it at the extreme.
-            bins = np.floor((uz[inner, other] - lo) / max(hi - lo, 1e-9) * _EDGE_BINS).astype(int)
-            covered = len(np.unique(np.clip(bins, 0, _EDGE_BINS - 1)))
-            valid[e] = covered >= 0.5 * _EDGE_BINS
+        valid = np.array([edge_measured(uz, border, box, footprint, e) for e in range(4)])
     return Rect(vi, kind, wi, box, valid, int(stat[4]), np.asarray(footprint, float))
+
+
+def edge_measured(uz: np.ndarray, border: np.ndarray, box: np.ndarray, footprint: np.ndarray, e: int) -> bool:
+    """Whether edge ``e`` (0 u0, 1 u1, 2 z0, 3 z1) of a component's ``box`` is its opening's edge, not
+    where the image's border cut it: a run of the outline's lifted points ``uz`` (n, 2), those off
+    the border (``border`` (n,) False), lies along most of the box's side within two pixels
+    (``footprint``) of the edge."""
+    axis, other = (0, 1) if e < 2 else (1, 0)
+    lo, hi = box[2 * other], box[2 * other + 1]
+    if hi - lo < _EDGE_BINS * float(footprint[other]):
+        # A side fewer pixels long than the bins cannot show a run along most of it: the ends
+        # of a sliver the border cut, 3 pixels high, were measured in one seed's run and not
+        # in the other's, as one pixel more or less fell in a bin (2 cm of a window's width).
+        return False
+    # Within two pixels of the edge found, but within a quarter of the box across it: the whole of
+    # a sliver lies within two pixels of its cut side. On either side of it: a door seen aslant,
+    # the border cutting it diagonally, had most strips' tops on the cut and its top 0.5 m low, yet
+    # counted as measured by the pixels of its real top edge above (seed 151's plain room, noisy
+    # masks: it took that door's height, and the scale, 18 % off).
+    tol = min(2.0 * float(footprint[axis]), 0.25 * (box[2 * axis + 1] - box[2 * axis]))
+    inner = (np.abs(uz[:, axis] - box[e]) <= tol) & ~border
+    # A measured edge is a run of non-border pixels along most of the rectangle's side; a cut
+    # by the border leaves only the two corners of it at the extreme.
+    bins = np.floor((uz[inner, other] - lo) / max(hi - lo, 1e-9) * _EDGE_BINS).astype(int)
+    return len(np.unique(np.clip(bins, 0, _EDGE_BINS - 1))) >= 0.5 * _EDGE_BINS
 
 
 def _squares_with_misses(per_px: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
