@@ -137,3 +137,9 @@ def test_the_lifted_doors_replace_the_orient_cue_where_they_disagree_or_are_know
     assert not lifted_replaces(0.0058, 0.0060, 0.0049, opts, more_doors=False)
     # More doors, but one of them false (a window's reflection called door): 91 % against 0.1 %.
     assert not lifted_replaces(0.71, 0.91, 0.001, opts, more_doors=True)
+    # Apart by about their combined error, or less, neither is shown wrong: no rerun. A noisy plain
+    # room's lifted door read 18 % off (12 %), its orient cue 0.4 % (7.4 %); a room's lifted door
+    # -0.46 % (0.32 %) against -0.09 % (0.18 %), and taking it cost IoU 1.000 -> 0.993.
+    assert not lifted_replaces(0.18, 0.12, 0.074, opts)
+    assert not lifted_replaces(-0.0037, 0.0032, 0.0018, opts)
+    assert lifted_replaces(-0.0037, 0.0032, 0.0018, OrientOptions(door_lifted_disagreement_sd=1.0))

@@ -167,16 +167,18 @@ def lifted_memo(ws: Workspace, orient_options: OrientOptions, walls_options: Wal
 def lifted_replaces(change: float, after_rel: float, before_rel: float, options: OrientOptions,
                     more_doors: bool = False) -> bool:
     """Whether the lifted doors' cue takes the orient stage's door cue's place (orient, walls and
-    openings rerun). With r = ``door_lifted_precision_ratio``: where the scale it gives moves the
-    run's (relative ``change``) by more than its own relative error ``after_rel``; or is known much
-    better than the run's (``before_rel``), at most r of it (a door read through an open doorway said
-    47 % where the lifted doors said 0.3 %); or rests on ``more_doors`` than the orient stage's cue
-    used and is not much worse, at most 1 / r of it (one door's cue has no spread over doors in its
-    error: seed 115's noisy apartment's one door was 1.0 % off saying 0.5 %, its three lifted doors
-    0.4 %).
+    openings rerun). With r = ``door_lifted_precision_ratio`` and k = ``door_lifted_disagreement_sd``:
+    where the scale it gives moves the run's (relative ``change``) by more than k times the two
+    runs' errors together (``after_rel`` and ``before_rel`` in quadrature): they disagree, and one
+    door cue is wrong; or is known much better than the run's, at most r of it (a door read through
+    an open doorway said 47 % where the lifted doors said 0.3 %); or rests on ``more_doors`` than the
+    orient stage's cue used and is not much worse, at most 1 / r of it (one door's cue has no spread
+    over doors in its error: seed 115's noisy apartment's one door was 1.0 % off saying 0.5 %, its
+    three lifted doors 0.4 %).
     An unscaled run (change infinite) always takes it."""
     ratio = options.door_lifted_precision_ratio
-    return (not abs(change) <= after_rel or after_rel <= ratio * before_rel
+    apart = options.door_lifted_disagreement_sd * math.hypot(after_rel, before_rel)
+    return (not abs(change) <= apart or after_rel <= ratio * before_rel
             or (more_doors and ratio > 0 and after_rel <= before_rel / ratio))
 
 

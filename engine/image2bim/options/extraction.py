@@ -190,6 +190,13 @@ class OrientOptions:
     call the next room "door", which spread this stage's door points metres wide: on unseen
     apartments its cue was 1.3-25.7 % off, the lifted doors' within 0.5 % (such groups are now set
     aside, ``door_through_wall_share``)."""
+    door_lifted_disagreement_sd: float = 2.0
+    """The lifted doors' cue takes the place of this stage's door cue where the scales the two give
+    differ by more than this many of their errors combined (in quadrature; ``rescale.lifted_replaces``).
+    At one error of its own alone, a difference of about one combined error flipped the run from one
+    cue to the other: on the scale bench's door cues of seeds 119-151 (89 runs) the scale a door-only
+    run ends on was 2.6 % rms off (17.9 % at most, a noisy plain room whose lifted door's top was read
+    on the image's border), at two combined errors 0.7 % (2.7 %)."""
     door_lifted_precision_ratio: float = 0.5
     """The lifted doors' cue also takes the place of this stage's door cue where the two agree but the
     scale it gives has at most this share of the run's error (a door the orient stage read through an
