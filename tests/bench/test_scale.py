@@ -38,3 +38,24 @@ def test_the_summary_counts_a_cue_calibrated_when_its_true_error_is_within_twice
     assert summary["door_height"]["max_error"] == pytest.approx(0.03)
     text = format_scale_bench({"rows": rows, "summary": summary})
     assert "door_lifted (checked)" in text and "NO" in text
+
+
+def test_a_run_with_the_door_height_alone_is_a_row_and_one_that_failed_counts_against_it(tmp_path):
+    """Most users give the door height only: that run's scale is the row door_only; a failed one is
+    a run of it that no reported error covers."""
+    import json
+
+    from image2bim.bench.scale import door_only_row
+
+    (tmp_path / "alignment.json").write_text(json.dumps(
+        {"scale": {"method": "door_height", "factor": 0.6236, "relative_uncertainty": 0.12}}))
+    row = door_only_row(tmp_path, truth=0.5288)
+    assert row["name"] == "door_only" and row["true_error"] == pytest.approx(0.6236 / 0.5288 - 1)
+    fused = {"name": "fused", "factor": 0.5288, "relative_uncertainty": 0.001, "true_error": 0.0}
+    rows = [{"kind": "plain-room", "variant": "noise-0.1", "cues": [row], "fused": fused},
+            {"kind": "plain-room", "variant": "noise-0.2", "cues": [], "fused": fused,
+             "door_only_error": "orient: no door found"}]
+    summary = _summary(rows)
+    assert summary["door_only"]["runs"] == 2 and summary["door_only"]["calibrated"] == 1
+    text = format_scale_bench({"rows": rows, "summary": summary})
+    assert "door_only" in text and "failed: orient: no door found" in text

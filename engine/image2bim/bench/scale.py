@@ -4,6 +4,9 @@ For each scene kind, rendered with printed markers (and GPS EXIF on the facade's
 seed the tests and tuning do not use, one full run with every cue the scene offers (door height,
 ceiling height inside, markers, the capture app's metric poses, GPS outside), then reruns from the
 cloud stage (poses kept) with the masks as the paper's palette and degraded at noise 0.1 and 0.2.
+Each of those is run again with the door height alone (poses kept), as most users run: its scale
+is the row ``door_only``, whichever door cue that run ended on (the orient stage's, or the doors
+lifted onto its walls where they took over).
 
 The true scale of a run is the similarity that takes its SfM camera centres onto the scene's true
 centres (many cameras, exact truth: its own error is far below any cue's). Each cue's true error is
@@ -98,20 +101,23 @@ def scale_bench(out, kinds, seed: int = 31, images: int | None = None, variants=
             elif variant.startswith("noise-"):
                 level = float(variant.split("-", 1)[1])
                 masks = _noisy_masks(scene_dir, out / "scale" / kind / f"masks-{variant}", level, scene_seed)
-            # The poses are reused only from an ids run that got them (a failed one is a row of its own).
-            if variant != "ids" and (base / "stages" / "poses.json").exists() and not run_dir.exists():
-                shutil.copytree(base, run_dir, ignore=shutil.ignore_patterns("*.tmp*", "masks", "stages"))
-                (run_dir / "stages").mkdir()
-                for name in ("frames", "poses"):  # the poses are reused; what reads the masks reruns
-                    shutil.copy(base / "stages" / f"{name}.json", run_dir / "stages" / f"{name}.json")
+            if variant != "ids":
+                _reuse_poses(base, run_dir)
             row = {"kind": kind, "seed": scene_seed, "variant": variant}
+            run_args = [str(scene_dir / "images"), "--masks", str(masks), "--labels", labels, "--camera", scene["camera_arg"]]
             try:
-                run_child([str(scene_dir / "images"), "--out", str(run_dir), "--masks", str(masks), "--labels", labels,
-                           "--camera", scene["camera_arg"], *cue_args], f"{kind} {variant}")
+                run_child([*run_args, "--out", str(run_dir), *cue_args], f"{kind} {variant}")
             except Exception as exc:  # a failed run is a row of the table too
                 row["error"] = str(exc)[-200:]
                 rows.append(row)
                 continue
+            door_dir = out / "scale" / kind / f"{variant}-door"
+            _reuse_poses(base, door_dir)
+            try:
+                run_child([*run_args, "--out", str(door_dir), "--door-height", str(scene["door_height_m"])],
+                          f"{kind} {variant} door height alone")
+            except Exception as exc:  # so is a run with the door height alone that fails
+                row["door_only_error"] = str(exc)[-200:]
             truth = true_factor(run_dir, scene_dir)
             alignment = json.loads((run_dir / "alignment.json").read_text())
             lifted_path = run_dir / "stages" / "doors_lifted.json"
@@ -121,9 +127,29 @@ def scale_bench(out, kinds, seed: int = 31, images: int | None = None, variants=
             s = alignment["scale"]
             row["fused"] = {"name": s["method"], "factor": s["factor"], "relative_uncertainty": s["relative_uncertainty"],
                             "true_error": s["factor"] / truth - 1.0}
+            if "door_only_error" not in row:
+                row["cues"].append(door_only_row(door_dir, true_factor(door_dir, scene_dir)))
             row["messages"] = alignment.get("messages", [])
             rows.append(row)
     return {"rows": rows, "summary": _summary(rows)}
+
+
+def _reuse_poses(base: Path, run_dir: Path) -> None:
+    """Seed ``run_dir`` with the ids run's workspace, its frames and poses stages kept (what reads the
+    masks or the cues reruns); only from an ids run that got its poses (a failed one is a row of its own)."""
+    if not (base / "stages" / "poses.json").exists() or run_dir.exists():
+        return
+    shutil.copytree(base, run_dir, ignore=shutil.ignore_patterns("*.tmp*", "masks", "stages"))
+    (run_dir / "stages").mkdir()
+    for name in ("frames", "poses"):
+        shutil.copy(base / "stages" / f"{name}.json", run_dir / "stages" / f"{name}.json")
+
+
+def door_only_row(run_dir: Path, truth: float) -> dict:
+    """The scale a run given only the door height ended on, as the cue row ``door_only``."""
+    s = json.loads((run_dir / "alignment.json").read_text())["scale"]
+    return {"name": "door_only", "factor": s["factor"], "relative_uncertainty": s["relative_uncertainty"],
+            "used": True, "true_error": s["factor"] / truth - 1.0}
 
 
 def cue_rows(alignment: dict, lifted: dict | None, truth: float) -> list[dict]:
@@ -159,8 +185,11 @@ def _summary(rows: list[dict]) -> dict:
             e["calibrated"] += abs(c["true_error"]) <= 2.0 * c["relative_uncertainty"]
             e["max_error"] = max(e["max_error"], abs(c["true_error"]))
             e["errors"].append(c["true_error"])
+        if "door_only_error" in row:  # a run that failed is a run whose error no sd covers
+            per.setdefault("door_only", {"runs": 0, "calibrated": 0, "max_error": 0.0, "errors": []})["runs"] += 1
     for e in per.values():
-        e["rms_error"] = math.sqrt(float(np.mean(np.square(e.pop("errors")))))
+        errors = e.pop("errors")
+        e["rms_error"] = math.sqrt(float(np.mean(np.square(errors)))) if errors else math.nan
     return per
 
 
@@ -179,6 +208,8 @@ def format_scale_bench(report: dict) -> str:
                                 else " (replaced)" if c.get("replaced") else " (dropped)")
             lines.append(f"{row['kind']:<12}{row['variant']:<11}{name:<22}{c['factor']:>10.6g}{100 * sd:>11.3f}"
                          f"{100 * c['true_error']:>+11.3f}{ratio:>8.2f}  {mark}")
+        if "door_only_error" in row:
+            lines.append(f"{row['kind']:<12}{row['variant']:<11}{'door_only':<22}failed: {row['door_only_error'][-50:]}")
     lines += ["", f"{'cue':<16}{'runs':>5}{'within 2 sd':>13}{'max |err| %':>13}{'rms err %':>11}"]
     for name, e in report["summary"].items():
         lines.append(f"{name:<16}{e['runs']:>5}{e['calibrated']:>8}/{e['runs']:<4}{100 * e['max_error']:>13.3f}"
