@@ -430,9 +430,13 @@ def test_door_top_from_masks_and_points_is_averaged_where_they_agree_else_the_ga
     assert m.height == pytest.approx(top_points + w * (2.03 - top_points), abs=1e-9)
     assert m.relative_uncertainty * m.height == pytest.approx(0.01 * sigma_points / math.hypot(0.01, sigma_points),
                                                               rel=1e-6)
-    # Half a pixel of bias common to every view, carried in by the masks' share of the top.
-    assert m.systematic * m.height == pytest.approx(w * opts.door_mask_bias_px * pixel, rel=1e-9)
+    # Half a pixel of bias common to every view, all of it: the points' labels are the masks' votes.
+    assert m.systematic * m.height == pytest.approx(opts.door_mask_bias_px * pixel, rel=1e-9)
     assert m.top_from == "masks and wall points above"
+    # Door and wall points 1 mm apart: their top is known no better than the masks' (0.01).
+    tight = np.column_stack([rng.uniform(0.3, 0.7, 300), np.zeros(300), np.linspace(2.001, 3.0, 300)])
+    m = one_door(door, tight, floor, 0.0, opts, edges=Edges(2.003, 0.01, None, None, pixel, None))
+    assert m.relative_uncertainty * m.height == pytest.approx(0.01 / math.sqrt(2.0), rel=0.01)
 
     m = one_door(door, walls, floor, 0.0, opts, edges=Edges(2.3, 0.01, None, None, pixel, None))
     assert m.height == pytest.approx(2.3, abs=1e-9)

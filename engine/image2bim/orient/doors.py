@@ -236,9 +236,14 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
         # at least the disagreement, since one of the two is wrong.
         gap = edges.top - top
         if gap ** 2 <= options.door_top_agreement_sigmas ** 2 * (edges.top_se ** 2 + top_var):
-            w_mask = top_var / max(top_var + edges.top_se ** 2, 1e-300)
-            top, top_var = top + w_mask * gap, edges.top_se ** 2 * top_var / max(top_var + edges.top_se ** 2, 1e-300)
-            sys2 += (w_mask * options.door_mask_bias_px * edges.top_pixel) ** 2
+            # The points' labels are the same masks' votes: their top is known no better than the
+            # masks' own, and errs with the masks' edge bias as much. Taken as exact (the gap between
+            # a door's and the wall's points, 1 mm), a noisy angled room's one door said 0.04 % and
+            # was 1.03 % off (seed 163, noise 0.2, door height alone).
+            points_var = max(top_var, edges.top_se ** 2)
+            w_mask = points_var / max(points_var + edges.top_se ** 2, 1e-300)
+            top, top_var = top + w_mask * gap, edges.top_se ** 2 * points_var / max(points_var + edges.top_se ** 2, 1e-300)
+            sys2 += (options.door_mask_bias_px * edges.top_pixel) ** 2
             top_from = f"{read} and {top_from}"
         else:
             top, top_var = edges.top, edges.top_se ** 2 + gap ** 2
