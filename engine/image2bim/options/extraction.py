@@ -405,6 +405,11 @@ class WallOptions:
     door, a cupboard and the clearance beside them interrupt a wall's foot, not the wall)."""
     boundary_min_views: int = 2
     """A wall seen only in the masks needs this many views (a one-view line is a mask error)."""
+    boundary_oblique_min_views: int = 3
+    """Floor lines off the plan's directions give a direction of their own (an angled wall whose
+    points are too few for ``oblique_min_points``) only when this many views see them along it
+    (``lines.oblique_directions``): seed 0's angled room's slanted wall was seen in 9, the runs
+    rounding a house's corners in one or two each."""
     boundary_min_se_m: float = 0.003
     """A boundary wall's offset error is taken as at least this, metres (poses err alike in every view)."""
     sky_tops: bool = True

@@ -73,6 +73,14 @@ def square_frame(faces: list, options: WallOptions) -> float:
     return theta % 90.0
 
 
+def mean_axis(angles_deg, weights) -> float:
+    """The weighted mean of axis directions (degrees modulo 180): of the doubled angles, so that 1
+    and 179 degrees average to 0, not 90."""
+    w = np.asarray(weights, float)
+    doubled = np.radians(2.0 * np.asarray(angles_deg, float))
+    return math.degrees(0.5 * math.atan2(w @ np.sin(doubled), w @ np.cos(doubled))) % 180.0
+
+
 def snap_directions(faces: list, options: WallOptions) -> tuple[list, list[dict]]:
     """Faces turned onto the plan's directions, and the ones dropped with why (see the module docstring).
 
@@ -115,8 +123,7 @@ def snap_directions(faces: list, options: WallOptions) -> tuple[list, list[dict]
     for s in seeds:
         c = members[s]
         w = np.array([len(faces[i].points) for i in c], float)
-        doubled = np.radians([2.0 * angles[i] for i in c])  # mean of axes, not of vectors
-        mean = math.degrees(0.5 * math.atan2(w @ np.sin(doubled), w @ np.cos(doubled))) % 180.0
+        mean = mean_axis([angles[i] for i in c], w)
         if min(direction_gap(mean, d) for d in axes) <= tol:
             assigned.update({i: min(axes, key=lambda d: direction_gap(angles[i], d)) for i in c})
         elif w.sum() >= options.oblique_min_points:

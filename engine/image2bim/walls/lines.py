@@ -39,7 +39,7 @@ from ..geometry.camera import View, pixel_rays
 from ..geometry.robust import weighted_median
 from ..options import WallOptions
 from .boundaries import Piece, fit_piece, lift
-from .layout import direction_gap
+from .layout import direction_gap, mean_axis
 
 
 @dataclass
@@ -77,6 +77,33 @@ def plan_directions(pieces: list[Piece], options: WallOptions) -> list[float]:
     near = np.abs(np.angle(np.exp(1j * (folded - peak)))) <= math.radians(4.0 * options.snap_angle_deg)
     theta = math.degrees(np.angle((w[near] * np.exp(1j * folded[near])).sum())) / 4.0 if near.any() else 0.0
     return [theta % 180.0, (theta + 90.0) % 180.0]
+
+
+def oblique_directions(pieces: list[Piece], directions: list[float], options: WallOptions) -> list[float]:
+    """Directions (degrees modulo 180) of the pieces off every one of ``directions`` by more than
+    ``snap_angle_deg``: clusters within that of their longest piece, each its pieces' length-weighted
+    mean, where they come from ``boundary_oblique_min_views`` views or more and one of them is at
+    least twice ``corner_snap_m`` long: a shorter slanted run lies within a corner's reach at both
+    ends. The floor lines rounding a house's corners gave such runs, 0.5-0.9 m, 5-16 degrees off,
+    one or two views to an angle.
+    The points' oblique faces need ``oblique_min_points``; an angled room's slanted wall, its points
+    too few on seed 0 (under 250), was dropped, and the masks' floor lines along it in 9 views went
+    unread for want of its direction: the room open, IoU 0."""
+    tol = options.snap_angle_deg
+    off = [p for p in pieces if all(direction_gap(p.angle_deg, d) > tol for d in directions)]
+    off.sort(key=lambda p: -len(p.xy))
+    found: list[float] = []
+    while off:
+        seed = off[0].angle_deg
+        near = [p for p in off if direction_gap(p.angle_deg, seed) <= tol]
+        off = [p for p in off if direction_gap(p.angle_deg, seed) > tol]
+        longest = max(np.subtract(*p.extent()[::-1]) for p in near)
+        if len({p.view for p in near}) < options.boundary_oblique_min_views or longest < 2.0 * options.corner_snap_m:
+            continue
+        mean = mean_axis([p.angle_deg for p in near], [len(p.xy) for p in near])
+        if all(direction_gap(mean, d) > tol for d in directions + found):
+            found.append(mean)
+    return found
 
 
 def snapped(p: Piece, direction_deg: float) -> Piece:
@@ -222,6 +249,7 @@ def boundary_walls(pieces: list[Piece], heads: dict, views: list[View], floor_z:
     dirs = list(directions or [])
     dirs += [d for d in plan_directions(pieces, options)
              if all(direction_gap(d, g) > options.snap_angle_deg for g in dirs)]
+    dirs += oblique_directions(pieces, dirs, options)
     faces, dropped = group_faces(pieces, dirs, options)
     if occluders_on_foot:
         kept = in_front(faces)
