@@ -213,7 +213,7 @@ def lifted_doors(ws: Workspace, orient_options: OrientOptions, walls_options: Wa
     # 105, 106, 112 and 116 (id masks) they came 0.08-0.15 % off, and with noise 0.2 on seed 116
     # 1.7 % (saying 1.35 %); the orient stage's door cue, the only other cue there, was 12.9 % off
     # on seed 116 (a door whose top one photo showed) and said 3.5 %.
-    hosts = {w.id: w for w in load_walls(ws)}
+    hosts = {w.id for w in load_walls(ws)}
     doors = [d for d in load_openings(ws).doors if d.get("host_wall_id") in hosts]
     before = load_alignment(ws)
     cue = lifted_door_cue(doors, before.scale_factor, orient_options.door_height_m, orient_options)

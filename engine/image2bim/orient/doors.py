@@ -231,9 +231,9 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
         # face from the masks' floor line, or the leaf (no face found: a door seen from below reads tall).
         read = {"floor line": "masks (on the face from the floor line)", "leaf": "masks (on the leaf)"}.get(
             edges.face_from, "masks")
-        # Two independent reads of one edge: where they agree, each sharpens the other (imperfect
-        # masks err by whole views); where they do not, the masks' edge is kept, but its error is
-        # at least the disagreement, since one of the two is wrong.
+        # Two reads of one edge: where they agree, they are averaged (imperfect masks err by whole
+        # views); where they do not, the masks' edge is kept, but its error is at least the
+        # disagreement, since one of the two is wrong.
         gap = edges.top - top
         if gap ** 2 <= options.door_top_agreement_sigmas ** 2 * (edges.top_se ** 2 + top_var):
             # The points' labels are the same masks' votes: their top is known no better than the

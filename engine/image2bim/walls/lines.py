@@ -97,7 +97,7 @@ def oblique_directions(pieces: list[Piece], directions: list[float], options: Wa
         seed = off[0].angle_deg
         near = [p for p in off if direction_gap(p.angle_deg, seed) <= tol]
         off = [p for p in off if direction_gap(p.angle_deg, seed) > tol]
-        longest = max(np.subtract(*p.extent()[::-1]) for p in near)
+        longest = max(hi - lo for lo, hi in (p.extent() for p in near))
         if len({p.view for p in near}) < options.boundary_oblique_min_views or longest < 2.0 * options.corner_snap_m:
             continue
         mean = mean_axis([p.angle_deg for p in near], [len(p.xy) for p in near])
