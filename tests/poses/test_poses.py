@@ -159,6 +159,31 @@ def test_frames_of_several_sizes_get_a_camera_each_without_a_prior_flag(small_ro
 
 
 @pytest.mark.slow
+def test_another_seed_copies_the_features_and_matches_as_a_fresh_build_would(small_room_sfm, tmp_path):
+    """Only the verification and mapping depend on the seed: a rerun with another seed (a retry's case)
+    copies the cameras, images and features, and writes the matches a build from scratch writes."""
+    from dataclasses import replace
+
+    from image2bim.poses.database import record_of
+
+    ws = Workspace(tmp_path / "copied")
+    shutil.copytree(small_room_sfm.ws.root, ws.root)
+    copied = estimate_poses(ws, replace(small_room_sfm.options, seed=3))
+    assert copied.counts["features_reused"] and not copied.matches_reused
+    assert copied.counts["seconds_extraction"] == 0.0 and copied.counts["pairs_tried"] > 0
+    fresh = _poses_again(small_room_sfm, tmp_path / "fresh", seed=3)
+    assert not fresh.counts["features_reused"] and fresh.counts["seconds_extraction"] > 0
+    other = Workspace(tmp_path / "fresh")
+    for table in ("cameras", "images", "keypoints", "descriptors", "matches", "two_view_geometries"):
+        assert _rows(ws.sfm / "database.db", table) == _rows(other.sfm / "database.db", table), table
+    assert ws.poses_json.read_bytes() == other.poses_json.read_bytes()
+    # Other features (fewer per image) are extracted again, not copied.
+    fewer = estimate_poses(ws, replace(small_room_sfm.options, seed=3, max_num_features=500))
+    assert not fewer.counts["features_reused"]
+    assert fewer.counts["features_per_image"] < 0.5 * copied.counts["features_per_image"]
+    assert json.loads(record_of(ws.sfm / "database.db").read_text())["made_with"]["options"]["max_num_features"] == 500
+
+
 def test_a_rerun_with_other_thread_counts_is_bit_identical(small_room_sfm, tmp_path):
     """Same frames and options, two and one extraction threads and matching processes: the same bytes."""
     from dataclasses import replace

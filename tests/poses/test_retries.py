@@ -24,17 +24,20 @@ class _Match:
 
 def _attempts(ws, outcomes):
     """An ``attempt`` that writes a database naming its seed and maps to ``outcomes[seed]``
-    (registered, contradicted pairs)."""
-    seeds = []
+    (registered, contradicted pairs); ``seeds`` lists each attempt's seed, ``sources`` what its
+    ``features_from`` held."""
+    seeds, sources = [], []
 
-    def attempt(o):
+    def attempt(o, features_from=None):
         seeds.append(o.seed)
+        sources.append(None if features_from is None else features_from.read_text())
         (ws.sfm / "database.db").write_text(f"seed {o.seed}")
         (ws.sfm / "database.json").write_text(f'{{"seed": {o.seed}}}')
         registered, contradicted = outcomes[o.seed]
         run = MappingRun(_Model(registered, contradicted), registered, 0, 10.0)
         return _Match(), run, lambda model: [{"frames": ["a", f"b{i}"]} for i in range(model.contradicted)]
 
+    attempt.sources = sources
     return attempt, seeds
 
 
@@ -67,14 +70,16 @@ def test_the_fewest_contradictions_win_then_the_most_frames_and_the_winners_data
     attempt, seeds = _attempts(ws, {5: (90, 5), 6: (88, 2), 7: (90, 3)})
     match, run, pairs, tries, _ = _retried(ws, attempt, replace(PosesOptions(), seed=5))
     assert seeds == [5, 6, 7] and run.model.registered == 88 and len(pairs) == 2
+    # Each retry is handed the attempt before's database, kept aside, to take its features from.
+    assert attempt.sources == [None, "seed 5", "seed 6"]
     assert [t["contradicted_pairs"] for t in tries] == [2, 3]
     assert (ws.sfm / "database.db").read_text() == "seed 6" and '"seed": 6' in (ws.sfm / "database.json").read_text()
     assert sorted(p.name for p in ws.sfm.iterdir()) == ["database.db", "database.json"]
     # A tie keeps the first, with its own database and not a later one's journal; no retries: one attempt.
     attempt, seeds = _attempts(ws, {0: (90, 2), 1: (90, 2), 2: (90, 2)})
 
-    def with_journal(o):
-        out = attempt(o)
+    def with_journal(o, features_from=None):
+        out = attempt(o, features_from)
         if o.seed == 2:
             (ws.sfm / "database.db-wal").write_text("seed 2's journal")
         return out

@@ -43,7 +43,8 @@ the raw matches of some pairs changed from run to run), and several processes wr
 in the pairs' order (``matching.py``); every two-view RANSAC has the same seed and the mapper
 runs on ``num_threads=1`` with a fixed ``seed``. Features and matches are kept in
 the database and reused when only the mapping options change (``sfm/database.json`` records what they
-were made with). Too few registered images (below ``min_registered`` or ``min_registered_fraction``)
+were made with), and the features alone when only the pairs or the seed change (a retry's case).
+Too few registered images (below ``min_registered`` or ``min_registered_fraction``)
 raise ``StageError("poses: only 3 of 56 images registered; ...")``. The result and the stage record
 give ``colmap_seconds``, the time spent inside pycolmap, which the bench compares with the rest.
 """
@@ -153,10 +154,10 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
     token = pycolmap.CancellationToken()
     name_of = dict(zip(names, (f.name for f in frames)))
 
-    def attempt(o: PosesOptions):
+    def attempt(o: PosesOptions, features_from: Path | None = None):
         if hasattr(pycolmap, "set_random_seed"):
             pycolmap.set_random_seed(o.seed)
-        m = features_and_matches(ws, frames, o, fingerprint, progress, token)
+        m = features_and_matches(ws, frames, o, fingerprint, progress, token, features_from)
         progress.update(0.5, None, "mapping")
 
         def checker(model):
@@ -203,6 +204,7 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
               "points3D": rec.num_points3D(),
               "mean_reprojection_error_px": round(float(rec.compute_mean_reprojection_error()), 4),
               "colmap_seconds": round(colmap_seconds, 4), "matches_reused": match.reused,
+              "features_reused": match.reused or match.features_reused,
               "features": match.extractor, "device": match.device, "camera_prior": match.camera_prior,
               "feature_size": match.feature_size, "features_per_image": match.features_per_image,
               "feature_workers": match.workers, "pairs_tried": match.pairs_tried,
@@ -221,8 +223,8 @@ def estimate_poses(ws: Workspace, options: PosesOptions = PosesOptions(),
 
 
 def _retried(ws, attempt, options: PosesOptions) -> tuple[object, object, list[dict], list[dict], float]:
-    """``attempt(options)`` (features, matches and mapping: ``(match, mapping, checker)``), again with
-    seeds ``seed + 1`` .. ``seed + retries`` while the model contradicts strongly matched pairs
+    """``attempt(options, features_from)`` (features, matches and mapping: ``(match, mapping, checker)``),
+    again with seeds ``seed + 1`` .. ``seed + retries`` while the model contradicts strongly matched pairs
     (``checker``, ``consistency.contradicted_pairs``); returns the kept match and mapping (the model
     contradicting the fewest pairs, then registering the most frames, the earlier at a tie), the
     pairs its model contradicts, what each retry gave, and the seconds pycolmap spent in the
@@ -235,7 +237,8 @@ def _retried(ws, attempt, options: PosesOptions) -> tuple[object, object, list[d
     two-view RANSAC) gave models that contradicted none (IoU 0.995 and 0.998, every window and door).
     A run whose model contradicts nothing runs once, as before; the retries' seeds are fixed, so a
     rerun repeats them exactly. Each attempt's database is kept aside under its seed until one is
-    chosen, which is put back as ``sfm/database.db``."""
+    chosen, which is put back as ``sfm/database.db``; a retry copies the features of the one before
+    (``features_from``: only the verification and mapping depend on the seed)."""
     match, mapped, checker = attempt(options)
     pairs = checker(mapped.model) if mapped.model is not None else []
     if not pairs or options.retries <= 0:
@@ -260,7 +263,7 @@ def _retried(ws, attempt, options: PosesOptions) -> tuple[object, object, list[d
             if f.exists():
                 os.replace(f, g)
         seed = options.seed + k
-        m, run, chk = attempt(replace(options, seed=seed))
+        m, run, chk = attempt(replace(options, seed=seed), aside(seed - 1)[0])
         contradicted = chk(run.model) if run.model is not None else []
         tries.append({"seed": seed, "registered": run.model.num_reg_images() if run.model is not None else 0,
                       "contradicted_pairs": len(contradicted), "seconds": round(seconds(m, run), 3)})

@@ -31,11 +31,14 @@ from .matching import match_in_processes, match_pairs, match_processes, write_pa
 from .pairs import candidate_pairs
 
 STAGE = "poses"
+#: Options that change the cameras or the features written into the database.
+_FEATURE_FIELDS = ("camera", "prior_focal_factor", "max_num_features", "features", "max_image_size",
+                   "features_per_megapixel", "min_num_features", "sift_contrast_threshold")
+#: Options that change which pairs are matched (the seed, too, changes their verification).
+_PAIR_FIELDS = ("matcher", "exhaustive_max", "sequential_overlap", "retrieval_neighbors", "retrieval_words",
+                "min_pair_similarity")
 #: Options that change features or matches; the others only change mapping.
-_MATCHING_FIELDS = ("camera", "prior_focal_factor", "matcher", "exhaustive_max", "sequential_overlap",
-                    "max_num_features", "retrieval_neighbors", "retrieval_words", "features", "max_image_size",
-                    "features_per_megapixel", "min_num_features", "sift_contrast_threshold",
-                    "min_pair_similarity")
+_MATCHING_FIELDS = _FEATURE_FIELDS + _PAIR_FIELDS
 MATCH_BLOCK = 16
 """The fewest pairs per pycolmap matching block (``match_block``)."""
 
@@ -54,6 +57,7 @@ class MatchRun:
 
     database: Path
     reused: bool
+    """The matches (and so the features) came from an earlier run's database, as they were."""
     extractor: str
     """``opencv`` or ``pycolmap``."""
     device: str
@@ -74,11 +78,15 @@ class MatchRun:
     pairs_skipped: int = 0
     """Candidate pairs left out because their bags of words were too unlike (``min_pair_similarity``)."""
     notes: list[str] = field(default_factory=list)
+    features_reused: bool = False
+    """The cameras, images and features were copied from a database made with the same ones, and only
+    the matching ran (another seed or other pairs): ``extraction_seconds`` is then 0."""
 
     def stats(self) -> dict:
         d = asdict(self)
         d.pop("database")
         d.pop("reused")
+        d.pop("features_reused")
         return d
 
 
@@ -141,30 +149,63 @@ def resolve_extractor(features: str, device: str) -> str:
     raise InputError(f"--features: {features!r} is not auto, opencv or pycolmap")
 
 
-def features_and_matches(ws, frames, options: PosesOptions, fingerprint, progress, token) -> MatchRun:
-    """Build (or reuse) ``sfm/database.db``."""
+def record_of(database: Path) -> Path:
+    """The record beside a database: what it was made with and its ``MatchRun`` stats
+    (``database.db`` -> ``database.json``, ``database.seed3.db`` -> ``database.seed3.json``)."""
+    return database.with_suffix(".json")
+
+
+def _made_with(database: Path) -> tuple[dict | None, dict]:
+    """The record of ``database``: (made_with, stats), or (None, {}) when it or the record is missing or unreadable."""
+    record = record_of(database)
+    if not (database.exists() and record.exists()):
+        return None, {}
+    try:
+        doc = json.loads(record.read_text(encoding="utf-8"))
+        return doc["made_with"], dict(doc["stats"])
+    except (ValueError, TypeError, KeyError):
+        return None, {}
+
+
+def _features_part(made_with: dict) -> dict:
+    """What of ``made_with`` the cameras, images and features depend on (not the pairs or the seed)."""
+    return {**made_with, "options": {k: made_with["options"].get(k) for k in _FEATURE_FIELDS}, "seed": None}
+
+
+def features_and_matches(ws, frames, options: PosesOptions, fingerprint, progress, token,
+                         features_from: Path | None = None) -> MatchRun:
+    """Build (or reuse) ``sfm/database.db``.
+
+    Reused as it is when ``sfm/database.json`` says it was made from the same frames with the same
+    feature and matching options and seed. When only the pairs or the seed differ, its cameras,
+    images and features are copied, its matches dropped and the pairs matched again
+    (``MatchRun.features_reused``); so is ``features_from``'s (a database kept aside by the retries,
+    with its own record beside it), which is looked at first. Extraction is a third of the poses stage
+    on 12 MP photos (40 of 240 s on 100), and features never depend on the seed."""
     import pycolmap
 
     from . import features as opencv_features
 
     database = ws.sfm / "database.db"
-    record = ws.sfm / "database.json"
+    record = record_of(database)
     device = fingerprint["device"]
     extractor = resolve_extractor(options.features, device)
     made_with = {"options": {k: fingerprint["options"][k] for k in _MATCHING_FIELDS},
                  "device": device, "seed": options.seed, "pycolmap": fingerprint["pycolmap"],
                  "frames": fingerprint["frames"]}
     made_with = json.loads(json.dumps(made_with))
-    if database.exists() and record.exists():
-        try:
-            doc = json.loads(record.read_text(encoding="utf-8"))
-            if doc.get("made_with") == made_with:
-                return MatchRun(database, True, **doc["stats"])
-        except (ValueError, TypeError, KeyError):
-            pass
+    before, stats = _made_with(database)
+    if before == made_with:
+        return MatchRun(database, True, **stats)
+    source = None
+    for candidate in ([features_from] if features_from is not None else []) + [database]:
+        had, had_stats = _made_with(candidate)
+        if had is not None and _features_part(had) == _features_part(made_with):
+            source, stats = candidate, had_stats
+            break
     # Built under a temporary name: a killed run leaves no database that looks complete.
     tmp = ws.sfm / "database.tmp.db"
-    for stale in (tmp, record):
+    for stale in (tmp,) if source == database else (tmp, record):
         if stale.exists():
             stale.unlink()
 
@@ -184,21 +225,28 @@ def features_and_matches(ws, frames, options: PosesOptions, fingerprint, progres
         progress.update(0.25 * done / total, None, f"features {done}/{total}")
 
     try:
-        register_images(tmp, cameras, names)
         t = time.perf_counter()
-        if extractor == "opencv":
-            try:
-                res = opencv_features.extract_features(tmp, list(range(1, len(frames) + 1)), jobs, threads,
-                                                       check_cancelled)
-            except OSError as exc:
-                raise InputError(str(exc)) from None
-            run.workers, run.features_per_image = res.workers, round(res.features / len(frames), 1)
-            run.extraction_seconds = time.perf_counter() - t
+        if source is not None:
+            _copy_features(source, tmp)
+            run.features_reused = True
+            for k in ("workers", "features_per_image", "camera_prior", "feature_size"):
+                if k in stats:
+                    setattr(run, k, stats[k])
         else:
-            _colmap_extract(tmp, root, names, frames, options, device, threads, token)
-            run.extraction_seconds = run.colmap_seconds = time.perf_counter() - t
-            run.workers = threads
-            run.features_per_image = round(_count_keypoints(tmp) / len(frames), 1)
+            register_images(tmp, cameras, names)
+            if extractor == "opencv":
+                try:
+                    res = opencv_features.extract_features(tmp, list(range(1, len(frames) + 1)), jobs, threads,
+                                                           check_cancelled)
+                except OSError as exc:
+                    raise InputError(str(exc)) from None
+                run.workers, run.features_per_image = res.workers, round(res.features / len(frames), 1)
+                run.extraction_seconds = time.perf_counter() - t
+            else:
+                _colmap_extract(tmp, root, names, frames, options, device, threads, token)
+                run.extraction_seconds = run.colmap_seconds = time.perf_counter() - t
+                run.workers = threads
+                run.features_per_image = round(_count_keypoints(tmp) / len(frames), 1)
         if token.is_cancelled:
             raise Cancelled("cancelled during poses")
         progress.update(0.25, None, "pairs")
@@ -212,12 +260,37 @@ def features_and_matches(ws, frames, options: PosesOptions, fingerprint, progres
         if token.is_cancelled:
             raise Cancelled("cancelled during poses")
         run.pairs_verified = _count_verified(tmp)
+        if record.exists():  # the record goes first: a database without one is never reused
+            record.unlink()
         os.replace(tmp, database)
     finally:
         if tmp.exists():  # a cancelled or failed build leaves nothing behind
             tmp.unlink()
     write_json(record, {"made_with": made_with, "stats": run.stats()})
     return run
+
+
+def _copy_features(source: Path, target: Path) -> None:
+    """``source``'s cameras, images and features into a new database ``target``, with no matches.
+
+    SQLite's own backup copies it (with what its journal still holds); the matches and two-view
+    geometries are then dropped, so matching writes them as into a fresh database."""
+    import sqlite3
+
+    import pycolmap
+
+    src, dst = sqlite3.connect(str(source)), sqlite3.connect(str(target))
+    try:
+        src.backup(dst)
+    finally:
+        dst.close()
+        src.close()
+    db = pycolmap.Database.open(str(target))
+    try:
+        db.clear_matches()
+        db.clear_two_view_geometries()
+    finally:
+        db.close()
 
 
 def _colmap_extract(database, root, names, frames, options, device, threads, token) -> None:
