@@ -61,6 +61,54 @@ def test_folder_is_listed_in_natural_order_and_read_in_place(tmp_path):
     assert load_frames(ws) == res.frames
 
 
+def _png_row_filters(path):
+    """The filter byte of each row of an 8-bit grey PNG (0: none)."""
+    import struct
+    import zlib
+
+    data, idat, width, height = path.read_bytes(), b"", None, None
+    at = 8
+    while at < len(data):
+        length, kind = struct.unpack(">I4s", data[at:at + 8])
+        body = data[at + 8:at + 8 + length]
+        if kind == b"IHDR":
+            width, height = struct.unpack(">II", body[:8])
+        elif kind == b"IDAT":
+            idat += body
+        at += 12 + length
+    raw = zlib.decompress(idat)
+    return [raw[r * (width + 1)] for r in range(height)]
+
+
+def test_workspace_masks_are_the_users_ids_in_a_png_without_row_filters(tmp_path):
+    """A filtered PNG of 12 MP decodes in 62 ms, an unfiltered one in 11 ms; the stages from cloud to
+    openings each decode every mask again."""
+    if not hasattr(cv2, "IMWRITE_PNG_FILTER"):
+        pytest.skip("this OpenCV writes PNG row filters only as it chooses")
+    img_dir, mask_dir = _folder(tmp_path, names=[f"f{i}" for i in range(7)])
+    ws = Workspace(tmp_path / "out").create()
+    assert prepare_frames(ws, img_dir, mask_dir).masks_written == 7
+    for i in range(7):
+        path = ws.mask_path(f"f{i}")
+        assert np.array_equal(cv2.imread(str(path), cv2.IMREAD_UNCHANGED), _ids_mask())
+        assert set(_png_row_filters(path)) == {0}
+    # The user's own file, written with OpenCV's defaults, filters its rows.
+    assert set(_png_row_filters(mask_dir / "f0.png")) != {0}
+
+
+def test_of_several_bad_masks_the_first_in_frame_order_is_named(tmp_path):
+    """The masks are converted on several threads; the error is still the first bad frame's."""
+    img_dir, mask_dir = _folder(tmp_path, names=[f"f{i}" for i in range(12)])
+    for i in (9, 4, 7):
+        bad = _ids_mask()
+        bad[0, 0] = 200 + i
+        cv2.imwrite(str(mask_dir / f"f{i}.png"), bad)
+    ws = Workspace(tmp_path / "out").create()
+    with pytest.raises(InputError, match=r"f4\.png: mask values must be class ids 0\.\.5, found 204$"):
+        prepare_frames(ws, img_dir, mask_dir)
+    assert not ws.frames_json.exists()
+
+
 def test_second_run_skips_and_changed_option_reruns(tmp_path):
     img_dir, mask_dir = _folder(tmp_path)
     ws = Workspace(tmp_path / "out").create()

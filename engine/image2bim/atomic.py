@@ -42,13 +42,14 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> None:
         Path(tmp).write_bytes(data)
 
 
-def write_png(path: str | os.PathLike, image) -> None:
+def write_png(path: str | os.PathLike, image, params=()) -> None:
     """Write an image array (uint8, grey or BGR, as OpenCV takes it) as a PNG atomically.
 
+    ``params``: OpenCV's imwrite flags (``artifacts.masks.mask_png_params()`` for label masks).
     Raises ``OSError`` naming the file when OpenCV cannot encode or write it.
     """
     import cv2
 
     with atomic_path(path) as tmp:
-        if not cv2.imwrite(str(tmp), image):
+        if not cv2.imwrite(str(tmp), image, list(params)):
             raise OSError(f"{path}: OpenCV could not write this image")

@@ -51,15 +51,18 @@ masks. This module lists the input, decides whether the stage is fresh and write
 
 from __future__ import annotations
 
+import os
 import re
 import time
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..artifacts.frames import Frame, FrameList, load_frames, write_frames
-from ..atomic import write_png
+from ..artifacts.masks import write_mask
 from ..errors import InputError, StageError
 from ..labels import palette_for
 from ..options import FramesOptions
@@ -71,6 +74,9 @@ from .masks import MAX_CLASS_ID, _check_masks_present, _convert_mask, _list_mask
 from .video import VIDEO_SUFFIXES, VideoScores, _extract_video
 
 STAGE = "frames"
+MASK_WORKERS = 4
+"""Threads converting the user's masks, at most one per core (a palette mask of 12 MP holds about
+100 MB while it is converted)."""
 
 
 @dataclass
@@ -141,15 +147,7 @@ def prepare_frames(ws: Workspace, images, masks=None, options: FramesOptions = F
     written = 0
     if masks_dir is not None:
         _check_masks_present(frames, mask_files, masks_dir)
-        for i, frame in enumerate(frames):
-            ids = _convert_mask(mask_files[frame.name], frame, options.label_format, palette,
-                                options.palette_tolerance)
-            try:
-                write_png(ws.mask_path(frame.name), ids)
-            except OSError as exc:
-                raise StageError(STAGE, str(exc)) from exc
-            written += 1
-            progress.update(i + 1, len(frames), "masks")
+        written = _convert_masks(ws, frames, mask_files, palette, options, progress)
 
     write_frames(ws, FrameList(frames, str(source), kind, str(masks_dir) if masks_dir is not None else None,
                                options.label_format if masks_dir is not None else None))
@@ -157,6 +155,35 @@ def prepare_frames(ws: Workspace, images, masks=None, options: FramesOptions = F
     record_stage(ws, STAGE, fingerprint, [ws.frames_json], seconds,
                  {"frames": len(frames), "masks": written, "damaged": damaged, **extra})
     return FramesResult(frames, kind, source, written, False, seconds, damaged)
+
+
+def _convert_masks(ws: Workspace, frames, mask_files: dict, palette, options: FramesOptions,
+                   progress: Progress) -> int:
+    """Each frame's user mask as a label-id mask in ``ws`` (``_convert_mask``, ``write_mask``), on
+    ``MASK_WORKERS`` threads (OpenCV decodes and encodes without the GIL: 100 masks of 12 MP took
+    10 s on one); the first bad mask in frame order is raised. Returns how many were written."""
+    def one(frame):
+        ids = _convert_mask(mask_files[frame.name], frame, options.label_format, palette, options.palette_tolerance)
+        try:
+            write_mask(ws, frame.name, ids)
+        except OSError as exc:
+            raise StageError(STAGE, str(exc)) from exc
+
+    workers = max(1, min(MASK_WORKERS, os.cpu_count() or 1))
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        # A bounded window keeps at most a few masks of 12 MB each in flight.
+        pending, written = deque(), 0
+        for frame in frames:
+            pending.append(pool.submit(one, frame))
+            if len(pending) > 2 * workers:
+                pending.popleft().result()
+                written += 1
+                progress.update(written, len(frames), "masks")
+        while pending:
+            pending.popleft().result()
+            written += 1
+            progress.update(written, len(frames), "masks")
+    return written
 
 
 def _list_images(folder: Path) -> list[Path]:
