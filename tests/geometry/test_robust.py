@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from image2bim.geometry.robust import biweight_location
+from image2bim.geometry.robust import biweight_location, median
 
 
 def test_biweight_is_the_mean_of_tight_data_and_ignores_a_gross_outlier():
@@ -47,3 +47,13 @@ def test_the_weighted_median_is_the_value_where_half_the_weight_is_reached():
     assert weighted_median([3.0, 1.0, 2.0], [1.0, 1.0, 1.0]) == 2.0
     assert weighted_median([1.0, 2.0, 10.0], [1.0, 1.0, 5.0]) == 10.0  # the heavy value wins
     assert weighted_median([1.0, 2.0], [1.0, 1.0]) == 1.0  # the lower one at an even split, never between
+
+
+def test_the_quick_median_gives_numpys_floats_flat_and_along_an_axis():
+    rng = np.random.default_rng(4)
+    for n in (1, 2, 3, 10, 11, 300, 301):
+        x, xy = rng.normal(size=n), rng.normal(size=(n, 2))
+        assert median(x) == np.median(x) and isinstance(median(x), np.float64)
+        assert np.array_equal(median(xy, axis=0), np.median(xy, axis=0))
+        assert np.array_equal(median(xy.T, axis=1), np.median(xy.T, axis=1))
+    assert median([[4.0, 1.0], [3.0, 2.0]]) == 2.5  # flattened, as np.median does

@@ -1,6 +1,7 @@
 """Robust estimates of one quantity from many noisy measurements of it.
 
-``weighted_median`` is the lower weighted median (door edges, mask-line offsets, the top storey).
+``median`` is ``np.median`` for small finite arrays, without its overheads. ``weighted_median`` is
+the lower weighted median (door edges, mask-line offsets, the top storey).
 ``biweight_location`` is Tukey's biweight M-estimate: a weighted mean in which a measurement's
 weight falls smoothly from 1 at the centre to 0 at ``c`` scaled MADs. A median is a rank: when the
 measurements spread widely (an imperfect mask grows or shrinks a window by a few pixels in each
@@ -30,6 +31,21 @@ def weighted_median(values, weights) -> float:
     order = np.argsort(x)
     cum = np.cumsum(w[order])
     return float(x[order][np.searchsorted(cum, 0.5 * cum[-1])])
+
+
+def median(values, axis: int | None = None):
+    """``np.median`` of finite ``values`` (flattened, or along ``axis``) without its generic checks and
+    reductions, which cost 20-30 us a call: a facade's openings stage takes some 40,000 medians of a
+    few hundred values each. The same floats: the middle value, or the middle two's sum halved, as
+    ``np.median`` computes it. NaN is not looked for (np.median would return NaN); not for empty input."""
+    x = np.asarray(values, dtype=float)
+    if axis is None:
+        x, axis = x.ravel(), 0
+    x = np.sort(x, axis=axis)
+    m = x.shape[axis] // 2
+    if x.shape[axis] % 2:
+        return np.take(x, m, axis=axis)
+    return (np.take(x, m - 1, axis=axis) + np.take(x, m, axis=axis)) / 2.0
 
 
 def biweight_location(values, c: float = BIWEIGHT_C, iterations: int = 20, weights=None) -> float:

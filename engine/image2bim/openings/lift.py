@@ -17,7 +17,7 @@ from ..artifacts.alignment import load_world_cloud, load_world_views
 from ..artifacts.masks import read_view_masks
 from ..errors import StageError
 from ..geometry.camera import Intrinsics, pixel_rays
-from ..geometry.robust import BIWEIGHT_C, MAD_TO_SIGMA, biweight_location
+from ..geometry.robust import BIWEIGHT_C, MAD_TO_SIGMA, biweight_location, median
 from .boxes import KINDS, box_entry, pooled_depths, raw_recess, rounded
 from .grouping import by_wall_and_kind, group_rects
 from .wall_face import WallFace, first_wall_hits, views_expecting
@@ -285,7 +285,7 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
     per_px = uz_all.reshape(-1, 4, 2)
     if good.all():  # the usual case; the NaN-aware reductions below cost 1 ms a component
         lo_px, hi_px = per_px.min(axis=1), per_px.max(axis=1)
-        footprint = np.median(hi_px - lo_px, axis=0)
+        footprint = median(hi_px - lo_px, axis=0)
     else:
         lo_px, hi_px, footprint = _squares_with_misses(per_px)
     box = outline_box(lo_px, hi_px, footprint, lowest_bottom=kind == "door")
@@ -358,6 +358,6 @@ def outline_box(lo_px: np.ndarray, hi_px: np.ndarray, footprint: np.ndarray, low
         order = np.argsort(strips, kind="stable")
         starts = np.r_[0, np.flatnonzero(np.diff(strips[order])) + 1]
         lows = np.minimum.reduceat(lo[order, axis], starts)
-        box[2 * axis] = float(lows.min() if (axis == 1 and lowest_bottom) else np.median(lows))
-        box[2 * axis + 1] = float(np.median(np.maximum.reduceat(hi[order, axis], starts)))
+        box[2 * axis] = float(lows.min() if (axis == 1 and lowest_bottom) else median(lows))
+        box[2 * axis + 1] = float(median(np.maximum.reduceat(hi[order, axis], starts)))
     return box
