@@ -299,6 +299,19 @@ def test_mapping_adjusts_the_whole_model_when_images_and_points_grew_by_the_glob
     assert weak.ba_global_frames_ratio == pytest.approx(1.5)
 
 
+def test_global_adjustments_can_leave_out_redundant_points(small_room_sfm, tmp_path):
+    from image2bim.poses.mapping import mapping_options
+
+    for weak in (False, True):
+        assert mapping_options(PosesOptions(), weak).mapper.ba_global_ignore_redundant_points3D is False
+        on = mapping_options(PosesOptions(ba_skip_redundant_points=True), weak)
+        assert on.mapper.ba_global_ignore_redundant_points3D is True
+    # Every point is still triangulated and kept in the model: only the global adjustments skip some.
+    fewer = _poses_again(small_room_sfm, tmp_path / "fewer", ba_skip_redundant_points=True)
+    assert fewer.registered == small_room_sfm.poses.registered
+    assert abs(fewer.points3D - small_room_sfm.poses.points3D) <= 0.01 * fewer.points3D
+
+
 def test_the_matchers_block_and_feature_cache_hold_every_image_up_to_match_cache_images(small_room_sfm, tmp_path,
                                                                                       monkeypatch):
     """A block of 16 pairs kept 16 images' features: pairs reaching back to another pass reloaded them."""

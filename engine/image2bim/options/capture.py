@@ -166,6 +166,14 @@ class PosesOptions:
     facade) every wall and opening within 0.05 cm and every metric the same; the 11 Sceaux photos:
     mapping 9.5 -> 7.6 s, 5,673 -> 5,667 points, reprojection 1.059 -> 1.062 px. COLMAP's own preset
     for video frames (``OptionManager::ModifyForVideoData``) sets 1.4."""
+    ba_skip_redundant_points: bool = False
+    """Mapping's global bundle adjustments leave out the 3D points that add little to what the images'
+    other points already cover (pycolmap's ``mapper.ba_global_ignore_redundant_points3D``, at its
+    coverage gain of 0.05); the local adjustments and the triangulation keep every point. Off by
+    default: on 100 photos of 12 MP (facade seed 71, one hour) mapping took 94 -> 77 s, every photo
+    registered, reprojection 0.477 -> 0.480 px, IoU 0.993 -> 0.995; but at 640x480 (2,048 features a
+    frame) it saved nothing measurable, and seed 0's bench scenes lost 0.001-0.003 of IoU each (the
+    door cue's scale moved within its error; 13 of 14 runs of seed 150 were unchanged, one lost 0.006)."""
     feature_threads: int = -1
     """SIFT extraction threads (-1: every core). The result does not depend on it: the images are
     numbered in frame order before extraction. Matching runs one pycolmap worker per process (its

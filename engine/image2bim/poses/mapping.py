@@ -72,6 +72,7 @@ def mapping_options(options, weak: bool = False):
     pipeline.ba_global_frames_ratio = options.ba_global_ratio
     pipeline.ba_global_points_ratio = options.ba_global_ratio
     pipeline.min_model_size = max(2, options.min_registered)
+    pipeline.mapper.ba_global_ignore_redundant_points3D = bool(options.ba_skip_redundant_points)
     known = options.camera is not None
     pipeline.ba_refine_focal_length = not known
     pipeline.ba_refine_extra_params = not known
