@@ -180,8 +180,8 @@ def features_and_matches(ws, frames, options: PosesOptions, fingerprint, progres
     feature and matching options and seed. When only the pairs or the seed differ, its cameras,
     images and features are copied, its matches dropped and the pairs matched again
     (``MatchRun.features_reused``); so is ``features_from``'s (a database kept aside by the retries,
-    with its own record beside it), which is looked at first. Extraction is a third of the poses stage
-    on 12 MP photos (40 of 240 s on 100), and features never depend on the seed."""
+    with its own record beside it), which is looked at first. Extraction is a sixth of the poses stage
+    on 12 MP photos (33-37 of 210-250 s on 100), and features never depend on the seed."""
     import pycolmap
 
     from . import features as opencv_features
