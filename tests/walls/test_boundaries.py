@@ -157,6 +157,35 @@ def test_a_palette_without_a_floor_class_reads_the_feet_over_background_and_not_
             assert min(math.dist(p, c) for c in ((0, 0), (6, 0), (6, 4), (0, 4))) < 0.03, (w.id, p)
 
 
+def test_a_palette_room_whose_points_left_out_an_oblique_face_reads_the_feet_over_background(tmp_path):
+    """Seed 0's angled room in the paper's palette: its slanted wall had too few points to be kept as
+    an oblique face and the floor class that would show its foot does not exist, so it came out open
+    (IoU 0). A face left out that way makes the walls read the feet over background, as a blank
+    room's do; any other drop, or masks with a floor class, keep the floor label."""
+    from image2bim.artifacts.alignment import load_world_cloud, load_world_views
+    from image2bim.artifacts.frames import Frame, FrameList, write_frames
+    from image2bim.labels import BACKGROUND
+    from image2bim.walls import _foot_label
+    from image2bim.walls.layout import OFF_DIRECTIONS
+
+    floor = _floor_cloud(np.array([[0, 0], [6, 0], [6, 4], [0, 4]], float))
+    cloud = LabelledCloud(floor.points, floor.colors, np.full(len(floor), BACKGROUND, np.uint8), floor.confidence)
+    ws, views = _box_workspace(tmp_path, cloud)
+    frames = [Frame(v.name, tmp_path / f"{v.name}.jpg", br.K.width, br.K.height) for v in views]
+    walls = [Wall("w0", (0.0, 0.0), (6.0, 0.0), (0.0, 1.0), 0.0, 2.5, 0.9, 500, (0.0, 1.0, 0.0, 0.0))]
+    oblique = [{"start": [6.0, 0.0], "end": [5.0, 4.0],
+                "reason": f"direction 76.0 degrees {OFF_DIRECTIONS} and its faces hold fewer than ..."}]
+    other = [{"start": [0.0, 4.0], "end": [1.0, 4.0], "reason": "lower than min_wall_height_m"}]
+    world, seen, none = load_world_cloud(ws), load_world_views(ws), np.zeros((0, 3))
+    for label_format, dropped, expected in (("paper-interior", oblique, BACKGROUND), ("paper-interior", other, FLOOR),
+                                            ("paper-interior", [], FLOOR), ("ids", oblique, FLOOR)):
+        write_frames(ws, FrameList(frames, str(tmp_path), "folder", str(ws.masks), label_format))
+        foot, under = _foot_label(ws, world, seen, walls, none, WallOptions(), dropped)
+        assert foot == expected, (label_format, dropped)
+        if foot == BACKGROUND:  # the background points on the floor give its level
+            assert len(under) == len(cloud) and np.abs(under[:, 2]).max() < 0.03
+
+
 def test_occluded_foot_is_no_contact(tmp_path):
     ws, views = _box_workspace(tmp_path, _floor_cloud(np.array([[0, 0], [6, 0], [6, 4], [0, 4]], float)),
                                cupboard=True)

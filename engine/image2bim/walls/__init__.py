@@ -97,7 +97,7 @@ from ..workspace import Workspace
 from .boundaries import view_pieces
 from .faces import clean, drop_shadows, find_faces, merge_duplicates, merge_relief, split, with_face_band
 from .fuse import fuse_walls
-from .layout import axis_angle, pair_faces, remove_crossings, snap_directions
+from .layout import OFF_DIRECTIONS, axis_angle, pair_faces, remove_crossings, snap_directions
 from .lines import boundary_walls, sky_tops
 from .measure import shared_ceiling, to_levels, to_wall
 from .sides import face_cameras
@@ -134,7 +134,7 @@ def extract_walls(ws: Workspace, options: WallOptions = WallOptions(),
     floor, ceiling = cloud.points[cloud.labels == FLOOR], cloud.points[cloud.labels == CEILING]
     walls, dropped, plane_counts, n_filtered, options = _point_walls(ws, wall, floor, ceiling, views, options,
                                                                      progress)
-    foot, floor = _foot_label(ws, cloud, views, walls, floor, options)
+    foot, floor = _foot_label(ws, cloud, views, walls, floor, options, dropped)
     line_counts, fusion, floor_lines = {}, [], []
     if options.boundaries and views and ws.masks.is_dir():
         progress.update(0.85, message="floor and ceiling lines")
@@ -215,18 +215,22 @@ def _point_walls(ws, wall, floor, ceiling, views, options, progress):
 
 
 def _foot_label(ws: Workspace, cloud, views, walls: list[Wall], floor: np.ndarray,
-                options: WallOptions) -> tuple[int, np.ndarray]:
+                options: WallOptions, dropped: list[dict] = ()) -> tuple[int, np.ndarray]:
     """The label the masks give the floor under the walls' feet, and the floor points (world frame).
 
-    ``FLOOR`` and the floor-labelled points, except for a blank room (no wall from the points) in
-    masks without a floor class (``labels.foot_label``): then ``BACKGROUND``, and the background points
-    on the floor (``geometry.floor.background_floor``, as the orient stage found it). Only then: box
-    and floor share that label, so a box's top edge against a wall reads as a foot too (``lines.
-    in_front`` drops those), and where the points give walls, the feet over background changed the
-    palette L-room of seed 125 from IoU 0.998 to 0.993.
+    ``FLOOR`` and the floor-labelled points, except in masks without a floor class
+    (``labels.foot_label``) for a blank room (no wall from the points) or a room whose points left
+    out an oblique face for too few points (``layout.snap_directions``: a slanted wall with little
+    texture, seed 0's angled room, came out open with IoU 0): then ``BACKGROUND``, and the background
+    points on the floor (``geometry.floor.background_floor``, as the orient stage found it), so that
+    the masks' feet can show that wall. Only then: box and floor share that label, so a box's top
+    edge against a wall reads as a foot too (``lines.in_front`` drops those), and where the points
+    give every wall, the feet over background changed the palette L-room of seed 125 from IoU 0.998
+    to 0.993.
     """
-    if walls or len(floor) >= options.level_min_points or not views or not ws.frames_json.exists() \
-            or foot_label(load_frame_list(ws).label_format) != BACKGROUND:
+    oblique_left_out = any(OFF_DIRECTIONS in d.get("reason", "") for d in dropped)
+    if (walls and not oblique_left_out) or len(floor) >= options.level_min_points or not views \
+            or not ws.frames_json.exists() or foot_label(load_frame_list(ws).label_format) != BACKGROUND:
         return FLOOR, floor
     bg = cloud.points[cloud.labels == BACKGROUND]
     on = background_floor(bg[:, 2], np.array([v.pose.center[2] for v in views]), options.level_min_points)

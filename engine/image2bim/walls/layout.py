@@ -81,6 +81,11 @@ def mean_axis(angles_deg, weights) -> float:
     return math.degrees(0.5 * math.atan2(w @ np.sin(doubled), w @ np.cos(doubled))) % 180.0
 
 
+OFF_DIRECTIONS = "is off the plan's directions"
+"""The words of a dropped face's reason that say it was dropped as an oblique face with too few points
+(``snap_directions``; ``walls._foot_label`` looks for them)."""
+
+
 def snap_directions(faces: list, options: WallOptions) -> tuple[list, list[dict]]:
     """Faces turned onto the plan's directions, and the ones dropped with why (see the module docstring).
 
@@ -136,7 +141,7 @@ def snap_directions(faces: list, options: WallOptions) -> tuple[list, list[dict]
         if i not in assigned and direction_gap(angle, best) > tol:
             start, end = _face_ends(f)
             dropped.append({"start": start, "end": end, "reason": (
-                f"direction {angle:.1f} degrees is off the plan's directions and its faces hold fewer than "
+                f"direction {angle:.1f} degrees {OFF_DIRECTIONS} and its faces hold fewer than "
                 f"oblique_min_points ({options.oblique_min_points}) points")})
             continue
         n = np.array([math.cos(math.radians(best)), math.sin(math.radians(best))])
