@@ -311,6 +311,23 @@ def test_a_truncated_jpeg_is_named_and_stops_or_is_left_out_with_a_warning(tmp_p
     assert read_record(ws, "frames")["counts"]["damaged"] == res.damaged
 
 
+def test_of_several_truncated_jpegs_the_first_is_named_and_all_are_left_out_in_order(tmp_path):
+    """The JPEGs are checked on several threads; what the stage says follows the files' order."""
+    from _hostile_files import truncated_jpeg
+
+    names = [f"f{i}" for i in range(9)]
+    img_dir, mask_dir = _folder(tmp_path, names=names)
+    for i in (6, 2, 4):
+        (img_dir / f"f{i}.jpg").write_bytes(truncated_jpeg(i))
+    ws = Workspace(tmp_path / "out").create()
+    with pytest.raises(InputError, match=r"f2\.jpg: truncated JPEG"):
+        prepare_frames(ws, img_dir, mask_dir)
+    with pytest.warns(UserWarning):
+        res = prepare_frames(ws, img_dir, mask_dir, FramesOptions(damaged_input="skip"))
+    assert [f.name for f in res.frames] == ["f0", "f1", "f3", "f5", "f7", "f8"]
+    assert [d.split(": ")[0].rsplit("/", 1)[-1] for d in res.damaged] == ["f2.jpg", "f4.jpg", "f6.jpg"]
+
+
 def test_a_video_cut_short_is_named_and_stops_or_is_used_as_far_as_it_decodes(tmp_path):
     from _hostile_files import cut_video
 

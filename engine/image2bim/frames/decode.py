@@ -4,7 +4,7 @@ Why its own module: every image passes the same guards in the same order, and th
 trust read together. The header's pixel count is checked against ``FramesOptions.max_image_pixels``
 before anything is decoded (``read_header``: Pillow's bomb guard still gives the count); a JPEG is
 checked for truncation by a 1/8-scale decode (libjpeg reads every byte of it, at a fraction of the
-full decode's cost) and its size taken from the header; a HEIC/HEIF photo (pillow-heif) or a photo
+full decode's cost; the JPEGs on several threads first) and its size taken from the header; a HEIC/HEIF photo (pillow-heif) or a photo
 whose EXIF orientation turns it becomes an upright JPEG copy in ``ws.frames`` (EXIF kept,
 orientation 1), so every later reader sees the photo as it is shown; anything else is decoded once
 by OpenCV. The EXIF focal length becomes ``Frame.focal_px`` (``_focal_px``). A damaged image stops
@@ -37,6 +37,7 @@ def _read_folder(ws: Workspace, files: list[Path], options: FramesOptions, damag
     import cv2
 
     frames = []
+    cut = _truncation_checks(files, options.max_image_pixels)
     for i, path in enumerate(files):
         heif = path.suffix.lower() in HEIF_SUFFIXES
         if heif:
@@ -44,7 +45,7 @@ def _read_folder(ws: Workspace, files: list[Path], options: FramesOptions, damag
         header = read_header(path)
         if header is not None:
             _check_pixels(path, header, options.max_image_pixels)
-        if header is not None and _is_truncated_jpeg(path):
+        if header is not None and cut[i]:
             _damaged(f"{path}: truncated JPEG (the file ends inside the image data)", options, damaged)
             continue
         exif = _exif(path) if header is not None else {}
@@ -182,6 +183,38 @@ def _check_pixels(path: Path, header: Header, limit: int) -> None:
     if header.pixels > limit:
         raise InputError(f"{path}: {header.text()} ({header.pixels / 1e6:.3g} MP) is over the limit of "
                          f"{limit / 1e6:g} MP (--max-image-pixels, FramesOptions.max_image_pixels); refused before decoding")
+
+
+CHECK_WORKERS = 4
+"""Threads decoding the JPEGs at 1/8 scale for ``_is_truncated_jpeg``, at most one per core: 27 ms a
+12 MP photo, 2.7 s for 100 on one (Pillow decodes without the GIL)."""
+
+
+def _truncation_checks(files: list[Path], max_pixels: int) -> list[bool]:
+    """``_is_truncated_jpeg`` of each file, the decodes on ``CHECK_WORKERS`` threads; False, without
+    decoding, for a file that is no JPEG or whose header is missing or over ``max_pixels``
+    (``_read_folder`` refuses those before anything is decoded, in the files' order). The headers
+    are read here, on this thread: Pillow's bomb warning is silenced through the warnings filters,
+    which threads share."""
+    import os
+    from concurrent.futures import ThreadPoolExecutor
+
+    cut = [False] * len(files)
+    todo = []
+    for i, path in enumerate(files):
+        if path.suffix.lower() in (".jpg", ".jpeg"):
+            header = read_header(path)
+            if header is not None and header.pixels <= max_pixels:
+                todo.append(i)
+    workers = max(1, min(CHECK_WORKERS, os.cpu_count() or 1, len(todo)))
+    if workers == 1:
+        found = [_is_truncated_jpeg(files[i]) for i in todo]
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            found = list(pool.map(_is_truncated_jpeg, [files[i] for i in todo]))
+    for i, f in zip(todo, found):
+        cut[i] = f
+    return cut
 
 
 def _is_truncated_jpeg(path: Path) -> bool:
