@@ -4,7 +4,8 @@ Why its own module: every image passes the same guards in the same order, and th
 trust read together. The header's pixel count is checked against ``FramesOptions.max_image_pixels``
 before anything is decoded (``read_header``: Pillow's bomb guard still gives the count); a JPEG is
 checked for truncation by a 1/8-scale decode (libjpeg reads every byte of it, at a fraction of the
-full decode's cost; the JPEGs on several threads first) and its size taken from the header; a HEIC/HEIF photo (pillow-heif) or a photo
+full decode's cost; the JPEGs on several threads first) and its size taken from the header; a
+HEIC/HEIF photo (pillow-heif) or a photo
 whose EXIF orientation turns it becomes an upright JPEG copy in ``ws.frames`` (EXIF kept,
 orientation 1), so every later reader sees the photo as it is shown; anything else is decoded once
 by OpenCV. The EXIF focal length becomes ``Frame.focal_px`` (``_focal_px``). A damaged image stops
