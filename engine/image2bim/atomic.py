@@ -45,7 +45,7 @@ def write_bytes(path: str | os.PathLike, data: bytes) -> None:
 def write_png(path: str | os.PathLike, image, params=()) -> None:
     """Write an image array (uint8, grey or BGR, as OpenCV takes it) as a PNG atomically.
 
-    ``params``: OpenCV's imwrite flags (``artifacts.masks.mask_png_params()`` for label masks).
+    ``params``: OpenCV's imwrite flags (``artifacts.masks.write_mask`` passes those of a label mask).
     Raises ``OSError`` naming the file when OpenCV cannot encode or write it.
     """
     import cv2

@@ -17,14 +17,14 @@ from ..errors import InputError
 from ..workspace import Workspace
 
 
-def mask_png_params() -> tuple[int, ...]:
+def _mask_png_params() -> list[int]:
     """OpenCV's imwrite flags for a label mask that decodes fast (``write_mask``)."""
     import cv2
 
     params = [cv2.IMWRITE_PNG_COMPRESSION, 1]
-    if hasattr(cv2, "IMWRITE_PNG_FILTER"):  # OpenCV 4.10 and later
+    if hasattr(cv2, "IMWRITE_PNG_FILTER"):  # an OpenCV without the flag chooses the filters itself
         params += [cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE]
-    return tuple(params)
+    return params
 
 
 def write_mask(ws: Workspace, name: str, ids: np.ndarray) -> None:
@@ -36,7 +36,7 @@ def write_mask(ws: Workspace, name: str, ids: np.ndarray) -> None:
     written."""
     from ..atomic import write_png
 
-    write_png(ws.mask_path(name), np.asarray(ids, dtype=np.uint8), mask_png_params())
+    write_png(ws.mask_path(name), np.asarray(ids, dtype=np.uint8), _mask_png_params())
 
 
 def read_mask(ws: Workspace, name: str, size: tuple[int, int] | None = None) -> np.ndarray | None:

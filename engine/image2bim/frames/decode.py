@@ -22,6 +22,7 @@ from pathlib import Path
 
 from ..artifacts.frames import Frame
 from ..atomic import atomic_path
+from ..cpus import cores
 from ..errors import InputError
 from ..options import FramesOptions
 from ..progress import Progress
@@ -187,8 +188,8 @@ def _check_pixels(path: Path, header: Header, limit: int) -> None:
 
 
 CHECK_WORKERS = 4
-"""Threads decoding the JPEGs at 1/8 scale for ``_is_truncated_jpeg``, at most one per core: 27 ms a
-12 MP photo, 2.7 s for 100 on one (Pillow decodes without the GIL)."""
+"""Threads decoding the JPEGs at 1/8 scale for ``_is_truncated_jpeg``, at most one per core
+(``cpus.cores``): 27 ms a 12 MP photo, 2.7 s for 100 on one (Pillow decodes without the GIL)."""
 
 
 def _truncation_checks(files: list[Path], max_pixels: int) -> list[bool]:
@@ -197,7 +198,6 @@ def _truncation_checks(files: list[Path], max_pixels: int) -> list[bool]:
     (``_read_folder`` refuses those before anything is decoded, in the files' order). The headers
     are read here, on this thread: Pillow's bomb warning is silenced through the warnings filters,
     which threads share."""
-    import os
     from concurrent.futures import ThreadPoolExecutor
 
     cut = [False] * len(files)
@@ -207,12 +207,8 @@ def _truncation_checks(files: list[Path], max_pixels: int) -> list[bool]:
             header = read_header(path)
             if header is not None and header.pixels <= max_pixels:
                 todo.append(i)
-    workers = max(1, min(CHECK_WORKERS, os.cpu_count() or 1, len(todo)))
-    if workers == 1:
-        found = [_is_truncated_jpeg(files[i]) for i in todo]
-    else:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            found = list(pool.map(_is_truncated_jpeg, [files[i] for i in todo]))
+    with ThreadPoolExecutor(max_workers=max(1, min(CHECK_WORKERS, cores(), len(todo)))) as pool:
+        found = list(pool.map(_is_truncated_jpeg, [files[i] for i in todo]))
     for i, f in zip(todo, found):
         cut[i] = f
     return cut

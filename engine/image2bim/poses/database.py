@@ -25,6 +25,7 @@ from pathlib import Path
 
 from ..artifacts.frames import Frame
 from ..atomic import write_json
+from ..cpus import cores
 from ..errors import Cancelled, InputError, StageError
 from ..options import PosesOptions
 from .matching import match_in_processes, match_pairs, match_processes, write_pairs
@@ -197,9 +198,10 @@ def features_and_matches(ws, frames, options: PosesOptions, fingerprint, progres
     before, stats = _made_with(database)
     if before == made_with:
         return MatchRun(database, True, **stats)
+    candidates = ([(features_from, *_made_with(features_from))] if features_from is not None else []) + \
+        [(database, before, stats)]
     source = None
-    for candidate in ([features_from] if features_from is not None else []) + [database]:
-        had, had_stats = _made_with(candidate)
+    for candidate, had, had_stats in candidates:
         if had is not None and _features_part(had) == _features_part(made_with):
             source, stats = candidate, had_stats
             break
@@ -427,10 +429,3 @@ def register_images(database: Path, cameras, names: list[str]) -> None:
     finally:
         db.close()
 
-
-def cores() -> int:
-    """CPU cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..artifacts.frames import load_frames
-from ..artifacts.masks import mask_png_params
+from ..artifacts.masks import write_mask
 from ..atomic import write_json, write_png
 from ..errors import InputError, StageError
 from ..labels import CLASS_NAMES
@@ -130,9 +130,9 @@ def _frame_done(ws: Workspace, name: str, fingerprint: dict, image_sig: dict) ->
             and rec.get("mask") == mask_sig)
 
 
-def _write_png(path: Path, image: np.ndarray, params=()) -> None:
+def _write_png(path: Path, image: np.ndarray) -> None:
     try:
-        write_png(path, image, params)
+        write_png(path, image)
     except OSError as exc:
         raise StageError(STAGE, str(exc)) from exc
 
@@ -182,7 +182,10 @@ def segment_frames(ws: Workspace, options, progress: Progress | None = None) -> 
         timing = {"read": time.perf_counter() - t_frame}
         labels, detections, masks = segmenter.label_map(image, timing)
         t_write = time.perf_counter()
-        _write_png(ws.mask_path(name), labels, mask_png_params())
+        try:
+            write_mask(ws, name, labels)
+        except OSError as exc:
+            raise StageError(STAGE, str(exc)) from exc
         if options.preview_palette:
             import cv2
 
