@@ -1,6 +1,9 @@
 """``walls.layout.remove_crossings``: no two face lines cross except at a join, and it always ends."""
 
+import math
+
 import numpy as np
+import pytest
 
 from image2bim.artifacts.walls import Wall
 from image2bim.options import WallOptions
@@ -60,3 +63,85 @@ def test_an_end_a_rounding_error_past_a_wall_ends_the_search():
     assert result, "remove_crossings did not finish in 30 s"
     kept, dropped = result[0]
     assert len(kept) == 6 and dropped == []
+
+
+# --- drop_crossing_faces: on faces, before they are measured --------------------------------------
+
+def face_points(a, b, n_points, z=(0.0, 3.0)):
+    """Points along the plan segment a-b, at heights spread over z."""
+    t = np.linspace(0.0, 1.0, n_points)
+    xy = np.asarray(a, float) + t[:, None] * (np.asarray(b, float) - np.asarray(a, float))
+    return np.column_stack([xy, np.linspace(*z, n_points)])
+
+
+def face(points, a=None, b=None):
+    """A face of ``points`` on the plan line through a and b (default: its first and last point)."""
+    from image2bim.walls.faces import Face
+
+    a = points[0, :2] if a is None else np.asarray(a, float)
+    b = points[-1, :2] if b is None else np.asarray(b, float)
+    d = (b - a) / np.linalg.norm(b - a)
+    n = np.array([-d[1], d[0]])
+    return Face(n, float(a @ n), points, np.ones(len(points)))
+
+
+def along(f):
+    """The sorted positions of a face's points along its line."""
+    return np.sort(f.points[:, :2] @ f.u)
+
+
+def test_a_face_crossing_a_stronger_one_gives_it_the_points_that_continue_it():
+    from image2bim.walls.layout import drop_crossing_faces
+
+    # A front face x = 0 from y = 0 to 4 (200 points), and a plane 6 degrees off it that crosses it at
+    # y = 2: 30 points of its own (off the front face's band) and 40 of the front face's beyond its end
+    # (y 4.2 to 6), the way a RANSAC plane through two faces' points takes them.
+    front = face(face_points((0.0, 0.0), (0.0, 4.0), 200))
+    tilt = math.tan(math.radians(6.0))
+    own = face_points((tilt * -1.7, 0.3), (tilt * -1.0, 1.0), 30)
+    beyond = face_points((0.0, 4.2), (0.0, 6.0), 40)
+    tilted = face(np.concatenate([own, beyond]), (0.0, 2.0), (tilt, 3.0))
+    faces, dropped = drop_crossing_faces([front, tilted], WallOptions())
+    assert len(faces) == 1 and len(faces[0].points) == 240
+    assert abs(along(faces[0])[[0, -1]]).tolist() == pytest.approx([0.0, 6.0])  # now y from 0 to 6
+    assert np.allclose(faces[0].n, front.n) and abs(faces[0].rho) < 1e-9      # on its line still
+    assert len(dropped) == 1
+    assert "crosses a stronger face (200 points against 70)" in dropped[0]["reason"]
+    assert "40 of its points joined" in dropped[0]["reason"]
+
+
+def test_points_beyond_a_gap_wider_than_max_gap_do_not_join():
+    from image2bim.walls.layout import drop_crossing_faces
+
+    front = face(face_points((0.0, 0.0), (0.0, 4.0), 200))
+    cross = face_points((-1.0, 1.0), (-0.3, 1.7), 30)   # on a 45-degree line through the face's middle
+    near = face_points((0.0, 4.3), (0.0, 4.8), 30)     # on the face's line 0.3 m past its end
+    far = face_points((0.0, 6.0), (0.0, 7.0), 30)      # 1.2 m past those
+    faces, dropped = drop_crossing_faces([front, face(np.concatenate([cross, near, far]), (-1.0, 1.0), (1.0, 3.0))],
+                                         WallOptions(max_gap_m=1.0))
+    assert len(faces[0].points) == 230 and along(faces[0])[-1] == pytest.approx(4.8)
+    assert "30 of its points joined" in dropped[0]["reason"]
+
+
+def test_faces_meeting_at_a_corner_and_collinear_pieces_are_left_as_they_are():
+    from image2bim.walls.layout import drop_crossing_faces
+
+    # An L corner whose faces overshoot each other by 0.2 m (within corner_snap_m), and a collinear
+    # piece beyond a gap: nothing crosses away from the ends.
+    a = face(face_points((-0.2, 0.0), (5.0, 0.0), 300))
+    b = face(face_points((0.0, -0.2), (0.0, 4.0), 250))
+    c = face(face_points((6.5, 0.0), (9.0, 0.0), 100))
+    faces, dropped = drop_crossing_faces([a, b, c], WallOptions())
+    assert dropped == [] and len(faces) == 3 and all(f is g for f, g in zip(faces, [a, b, c]))
+
+
+def test_the_weakest_crossing_face_goes_first_and_it_always_ends():
+    from image2bim.walls.layout import drop_crossing_faces
+
+    # Three faces each crossing the others in their middles: the weakest goes, then the next.
+    a = face(face_points((0.0, 0.0), (6.0, 0.0), 300))
+    b = face(face_points((3.0, -3.0), (3.0, 3.0), 200))
+    c = face(face_points((0.0, -2.0), (6.0, 2.0), 100))
+    faces, dropped = drop_crossing_faces([c, b, a], WallOptions())
+    assert len(faces) == 1 and np.allclose(faces[0].n, a.n) and len(faces[0].points) >= 300
+    assert len(dropped) == 2 and "against 100)" in dropped[0]["reason"] and "(30" in dropped[1]["reason"]

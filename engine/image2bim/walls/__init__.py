@@ -36,7 +36,8 @@ Steps, with the paper's parameters as the defaults in ``WallOptions``:
 6. the normal is turned toward the cameras that see the face: in their image, in front, and
    not hidden behind another wall (a drone across the building has the far walls in its image);
 7. a coherent plan (``layout.py``): faces snapped onto the plan's directions (oblique ones kept
-   when enough points hold them, else dropped), collinear pieces merged, the two faces of one wall
+   when enough points hold them, else dropped), a face crossing a stronger one dropped and its
+   points given to the faces they lie on, collinear pieces merged, the two faces of one wall
    (seen from both sides) paired into one wall with its ``thickness``; then the plan is tidied,
    because sparse points thin out at corners and the footprint must close:
    two ends of non-parallel walls whose lines meet ahead of both within ``corner_extend_m``
@@ -97,7 +98,7 @@ from ..workspace import Workspace
 from .boundaries import view_pieces
 from .faces import clean, drop_shadows, find_faces, merge_duplicates, merge_relief, split, with_face_band
 from .fuse import fuse_walls
-from .layout import OFF_DIRECTIONS, axis_angle, pair_faces, remove_crossings, snap_directions
+from .layout import OFF_DIRECTIONS, axis_angle, drop_crossing_faces, pair_faces, remove_crossings, snap_directions
 from .lines import boundary_walls, sky_tops
 from .measure import shared_ceiling, to_levels, to_wall
 from .sides import face_cameras
@@ -201,6 +202,8 @@ def _point_walls(ws, wall, floor, ceiling, views, options, progress):
     pieces, dropped = snap_directions(pieces, options)
     pieces, dropped_again = snap_directions(merge_duplicates(pieces, options), options)
     dropped += dropped_again
+    pieces, crossed = drop_crossing_faces(pieces, options)
+    dropped += crossed
     if not pieces and not options.boundaries:
         raise StageError(STAGE, f"no wall found; no vertical plane with at least {options.min_points} "
                          f"points among the {len(pts)} wall points of {ws.cloud}")

@@ -8,6 +8,9 @@
   each group's mean: an oblique direction when off by more than ``snap_angle_deg`` and its faces
   hold ``oblique_min_points`` points together (a real slanted wall), onto the frame when within it,
   else each face on its own (an off one dropped: a plane through clutter or two walls);
+* ``drop_crossing_faces`` (on the faces on those directions, before they are measured): a face whose
+  line crosses a stronger one's away from both their ends is dropped, as ``remove_crossings`` would
+  drop its wall, and its points go to the faces they lie on and continue;
 * ``pair_faces`` (on walls, once their normals face the cameras): two parallel faces seen from
   opposite sides, ``min_thickness_m`` to ``max_thickness_m`` apart and overlapping along most of the
   shorter, are the two faces of one wall: it keeps the better-seen face (more points) with the
@@ -170,6 +173,71 @@ def _face_ends(f) -> tuple[list[float], list[float]]:
     lo, hi = f.extent()
     a, b = f.n * f.rho + lo * f.u, f.n * f.rho + hi * f.u
     return [round(float(a[0]), 4), round(float(a[1]), 4)], [round(float(b[0]), 4), round(float(b[1]), 4)]
+
+
+def drop_crossing_faces(faces: list, options: WallOptions) -> tuple[list, list[dict]]:
+    """Faces whose lines cross another face's farther than ``corner_snap_m`` from both their ends
+    dropped, the weakest (fewest points) first, and their points given to the faces they lie on;
+    the faces left and the dropped ones with why.
+
+    ``remove_crossings`` would drop such a face's wall from the plan at the end, and its points with
+    it. A plane a few degrees off the facade, through the points of two of its faces, took those
+    points from the faces' ends: on the 11 Sceaux photos, a RANSAC plane at 5.7 degrees was found
+    with one seed's points and not with the other's, and the front wall's end moved 2.2 m between the
+    two runs. Each of the dropped face's points joins the nearest face within ``face_distance_m``
+    of it whose points it continues (no gap wider than ``max_gap_m``), else the next nearest; a
+    face of its own direction gets none (collinear beyond a gap, it would be given them back)."""
+    faces = list(faces)
+    dropped = []
+    cos_tol = math.cos(math.radians(options.merge_angle_deg))
+    while True:
+        worst = None
+        for i in range(len(faces)):
+            for j in range(i + 1, len(faces)):
+                if plan.segment_crossing(*_face_ends(faces[i]), *_face_ends(faces[j]),
+                                         options.corner_snap_m, options.corner_snap_m) is None:
+                    continue
+                weak, strong = (i, j) if len(faces[i].points) < len(faces[j].points) else (j, i)
+                if worst is None or len(faces[weak].points) < len(faces[worst[0]].points):
+                    worst = (weak, strong)
+        if worst is None:
+            return faces, dropped
+        weak, strong = worst
+        strong_points = len(faces[strong].points)
+        f = faces.pop(weak)
+        xy = f.points[:, :2]
+        dist = np.array([np.abs(xy @ g.n - g.rho) if abs(g.n @ f.n) < cos_tol else np.full(len(xy), np.inf)
+                         for g in faces]).reshape(len(faces), len(xy))
+        left = np.ones(len(xy), bool)
+        for choice in np.argsort(dist, axis=0, kind="stable"):  # each point's nearest face, then the next
+            for k in range(len(faces)):
+                offered = left & (choice == k) & (dist[k] <= options.face_distance_m)
+                if offered.any():
+                    faces[k], joined = _continued(faces[k], f, np.flatnonzero(offered), options)
+                    left[joined] = False
+        start, end = _face_ends(f)
+        dropped.append({"start": start, "end": end, "reason": (
+            f"crosses a stronger face ({strong_points} points against {len(f.points)}) away from both their "
+            f"ends; {int((~left).sum())} of its points joined the faces they lie on")})
+
+
+def _continued(g, f, which: np.ndarray, options: WallOptions):
+    """Face ``g`` with those of face ``f``'s points ``which`` that continue its own along its line (no
+    gap wider than ``max_gap_m`` between them and its points), its offset refitted with its
+    direction kept; and the indices of ``which`` that joined."""
+    from .faces import Face
+
+    s = np.concatenate([g.points[:, :2] @ g.u, f.points[which, :2] @ g.u])
+    order = np.argsort(s, kind="stable")
+    runs = np.empty(len(s), np.int64)
+    runs[order] = np.concatenate([[0], np.cumsum(np.diff(s[order]) > options.max_gap_m)])
+    own = len(g.points)
+    keep = np.isin(runs[own:], runs[:own])
+    if not keep.any():
+        return g, which[:0]
+    pts = np.concatenate([g.points, f.points[which[keep]]])
+    return (Face(g.n, _offset(pts[:, :2], g.n, options.face_distance_m), pts,
+                 np.concatenate([g.conf, f.conf[which[keep]]])), which[keep])
 
 
 def pair_faces(walls: list[Wall], options: WallOptions) -> list[Wall]:
