@@ -52,7 +52,7 @@ def test_lift_finds_every_opening_on_its_wall_within_5_cm_and_none_false(lift_re
     pairs, extra = br.match(found, br.OPENINGS, tol=0.05, on_face=True)
     assert len(pairs) == len(br.OPENINGS) and extra == []
     for entry, op in pairs:
-        assert entry["id"].startswith("win" if op.kind == "window" else "door")
+        assert entry["id"].startswith(f"{entry['host_wall_id']}-" + ("win" if op.kind == "window" else "door"))
         assert np.linalg.norm(np.array(entry["center"]) - op.face_center) < 0.05
         assert entry["width"] == pytest.approx(op.u1 - op.u0, abs=0.05)
         assert entry["height"] == pytest.approx(op.z1 - op.z0, abs=0.05)
@@ -84,8 +84,9 @@ def test_lift_drops_a_blob_seen_in_one_view(lift_result):
 def test_lift_ids_and_file(lift_ws, lift_result):
     doc = json.loads(lift_ws.openings_json.read_text())
     assert doc["method"] == "lift"
-    assert [w["id"] for w in doc["windows"]] == ["win0", "win1", "win2", "win3"]
-    assert [d["id"] for d in doc["doors"]] == ["door0"]
+    # Each counted on its host wall: one opening more or fewer renumbers only that wall's.
+    assert [w["id"] for w in doc["windows"]] == ["w0-win0", "w0-win1", "w1-win0", "w2-win0"]
+    assert [d["id"] for d in doc["doors"]] == ["w2-door0"]
     assert read_record(lift_ws, "openings")["counts"] == {"windows": 4, "doors": 1, "dropped": 1}
 
 
@@ -486,3 +487,17 @@ def test_an_opening_whose_edges_the_views_put_the_wrong_way_round_is_dropped_not
     right_far = Rect(1, "door", 0, np.array([2.60, 3.20, 0.0, 2.05]), np.array([0, 1, 1, 1], bool), 6000)
     found, why = _opening([wall], 0, "door", [left_only, right_far], [], None, opts)
     assert why is None and found.box[1] - found.box[0] == pytest.approx(1.20)
+
+
+def test_ids_count_on_each_host_wall_so_another_window_renames_only_its_walls():
+    from image2bim.openings import opening_ids
+
+    def op(host, kind):
+        return {"kind": kind, "host_wall_id": host}
+
+    first = opening_ids([op("w0", "window"), op("w0", "window"), op("w0", "door"), op("w1", "window")])
+    again = opening_ids([op("w0", "window"), op("w0", "window"), op("w0", "window"), op("w0", "door"),
+                         op("w1", "window")])
+    assert [o["id"] for o in first] == ["w0-win0", "w0-win1", "w0-door0", "w1-win0"]
+    assert [o["id"] for o in again] == ["w0-win0", "w0-win1", "w0-win2", "w0-door0", "w1-win0"]
+    assert list(first[0]) == ["id", "kind", "host_wall_id"]  # the id comes first in openings.json

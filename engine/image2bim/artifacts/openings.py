@@ -1,8 +1,8 @@
 """``openings.json``: windows and doors on their host walls, world frame, metres (stage "openings")::
 
-    {"method": "lift", "windows": [{"id": "win0", "host_wall_id": "w0", "center": [x, y, z],
+    {"method": "lift", "windows": [{"id": "w0-win0", "host_wall_id": "w0", "center": [x, y, z],
       "width": m, "height": m, "depth": m (optional), "confidence": 0..1, "u_range": [u0, u1],
-      "z_range": [z0, z1], "views": n | "points": n}, ...], "doors": [... "door0" ...],
+      "z_range": [z0, z1], "views": n | "points": n}, ...], "doors": [... "w1-door0" ...],
      "dropped": [{"kind": "window", "reason": "...", "center": [x, y, z] | null, ...}]}
 
 ``center`` is the centre of the opening's box, which spans from the wall face back by ``depth``

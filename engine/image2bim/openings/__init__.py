@@ -33,7 +33,8 @@ lies on its wall's face by construction; mask components whose ray meets no wall
 ``min_view_fraction`` of the views that show their place: false blobs of imperfect masks). ``center`` is the centre of the opening's box,
 which spans from the wall face back by ``depth`` (``center = face point - normal * depth / 2``);
 without a measured depth (flush, or too few points) ``depth`` is left out and ``center`` lies on
-the face. Writes ``ws.openings_json`` (``artifacts.openings``).
+the face. Writes ``ws.openings_json`` (``artifacts.openings``). Each opening's id is its host
+wall's and its place among that wall's openings of its kind (``opening_ids``).
 
 The package: ``wall_face.py`` (a wall's face as a plane, rays onto it, hosting), ``boxes.py`` (an
 opening's box in wall coordinates), ``dbscan.py`` and ``lift.py`` (the two methods), ``grouping.py``
@@ -114,10 +115,8 @@ def extract_openings(ws: Workspace, options: OpeningOptions = OpeningOptions(),
     faces = {w.id: w for w in walls}
     found = [on_floor(op, faces[op["host_wall_id"]], options) if op.get("host_wall_id") in faces else op for op in found]
     by_kind = {"window": [], "door": []}
-    for op in reading_order(found, [w.id for w in walls]):
-        kind = op.pop("kind")
-        op = {"id": f"{ID_PREFIX[kind]}{len(by_kind[kind])}", **op}
-        by_kind[kind].append(op)
+    for op in opening_ids(reading_order(found, [w.id for w in walls])):
+        by_kind[op.pop("kind")].append(op)
     write_openings(ws, Openings(options.method, by_kind["window"], by_kind["door"], dropped))
     counts = {"windows": len(by_kind["window"]), "doors": len(by_kind["door"]), "dropped": len(dropped)}
     seconds = time.perf_counter() - t0
@@ -137,6 +136,23 @@ def _versions(method: str) -> dict:
 
 
 __all__ = ["OpeningsResult", "WallFace", "extract_openings"]
+
+
+def opening_ids(ordered: list[dict]) -> list[dict]:
+    """Each opening (in ``reading_order``) with its id first: its host wall's id, its kind's prefix
+    and its place among that wall's openings of the kind (``w3-win0``, ``w3-win1``, ``w0-door0``).
+
+    Counted over the whole model (``win0`` ... ``win28``), one window more or fewer on one wall
+    renumbered every window after it: 25 of 33 walls and openings of the Sceaux photos changed ids
+    between two seeds' runs for one window more on the first wall. A modeller's Revit elements keep
+    these ids (``image2bim_id``), so they should change only where the model did."""
+    count: dict[tuple[str, str], int] = {}
+    out = []
+    for op in ordered:
+        key = (op["host_wall_id"], op["kind"])
+        count[key] = count.get(key, -1) + 1
+        out.append({"id": f"{key[0]}-{ID_PREFIX[key[1]]}{count[key]}", **op})
+    return out
 
 
 def reading_order(found: list[dict], wall_ids: list[str]) -> list[dict]:
