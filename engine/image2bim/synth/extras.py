@@ -1,7 +1,8 @@
 """What a real capture carries beside the pixels, for the scale cues' bench scenes.
 
 * **Markers** (``place_markers``): printed ArUco squares on walls, as ``Decal``s the renderer paints
-  over the wall's albedo (paper on the wall: black 0.05, white 0.90, a white margin of one cell).
+  over the wall's albedo (paper on the wall: black 0.05, white 0.90, a white margin of one cell),
+  each pixel the print's mean over the pixel's footprint, as a sensor integrates it.
   They change no geometry and no label (a sheet of paper on a wall is wall).
 * **GPS** (``gps_exif``): each drone frame's camera centre as WGS84 EXIF, through a random heading
   and a local east-north-up frame about a fixed origin, with Gaussian noise (metres) as a consumer
@@ -20,6 +21,8 @@ import numpy as np
 from ..geometry.camera import Pose
 
 MARKER_DICTIONARY = "DICT_4X4_50"
+DECAL_SAMPLES = 4
+"""Samples a side across each pixel a printed marker is averaged over (``Decal.paint``)."""
 GPS_ORIGIN = (48.7785, 2.2905, 35.0)
 """lat, lon (degrees) and altitude (metres) of the east-north-up origin of the drone scenes."""
 GPS_SIGMA_M = (1.0, 1.0, 2.0)
@@ -49,18 +52,50 @@ class Decal:
     def marker_size_m(self) -> float:
         return self.cell_m * (len(self.cells) - 2)
 
-    def paint(self, points: np.ndarray, rgb: np.ndarray, shade: np.ndarray) -> None:
-        """Overwrite ``rgb`` (n, 3) where ``points`` (n, 3) lie on the sheet (within 1 cm of its plane)."""
+    def paint(self, points: np.ndarray, rgb: np.ndarray, shade: np.ndarray, K, pose: Pose,
+              samples: int = DECAL_SAMPLES) -> None:
+        """Overwrite ``rgb`` (n, 3) where ``points`` (n, 3, world frame) lie on the sheet (within 1 cm
+        of its plane), with the sheet's mean over each pixel's area.
+
+        A sensor integrates light over its pixel; a print sampled at the pixel centre alone has
+        edges that jump a whole pixel, which puts a third of a pixel of noise into every marker
+        corner (measured: 0.35 px rms with the true poses, a scale cue of 0.5-1 % from 20 px
+        markers) that no real photo has. ``K`` (``Intrinsics``) and ``pose`` (cam from world) are
+        the view's. Each pixel's footprint on the sheet is the ray's derivative there (a pixel's
+        step right and down), and ``samples`` x ``samples`` points across it are averaged; where
+        one falls off the sheet, the wall's colour already in ``rgb`` stands for it.
+        """
         rel = points - self.origin
         a, b, d = rel @ self.u, rel @ self.v, rel @ self.normal
         size = self.cell_m * len(self.cells)
-        on = (np.abs(d) < 0.01) & (a >= 0) & (a < size) & (b >= 0) & (b < size)
-        if not on.any():
+        on = np.flatnonzero((np.abs(d) < 0.01) & (a >= 0) & (a < size) & (b >= 0) & (b < size))
+        if not len(on):
             return
-        i = np.minimum((b[on] / self.cell_m).astype(int), len(self.cells) - 1)
-        j = np.minimum((a[on] / self.cell_m).astype(int), len(self.cells) - 1)
-        value = np.where(self.cells[i, j] > 0, 0.90, 0.05).astype(np.float32)
-        rgb[on] = (value * shade[on])[:, None]
+        R = np.asarray(pose.R, dtype=float)
+        ray = points[on] - pose.center  # camera centre to the hit, world
+        depth = ray @ R[2]  # the hit's camera z
+        along_n = ray @ self.normal
+        axes = []
+        for step in (R[0] / K.fx, R[1] / K.fy):  # a pixel's step at depth 1, world: the hit's move on the sheet
+            w = depth[:, None] * step[None, :]
+            move = w - ray * ((w @ self.normal) / along_n)[:, None]
+            axes.append((move @ self.u, move @ self.v))
+        offsets = (np.arange(samples) + 0.5) / samples - 0.5
+        total = np.zeros(len(on), np.float32)
+        covered = np.zeros(len(on), np.float32)
+        k = len(self.cells)
+        for oi in offsets:
+            for oj in offsets:
+                sa = a[on] + oi * axes[0][0] + oj * axes[1][0]
+                sb = b[on] + oi * axes[0][1] + oj * axes[1][1]
+                inside = (sa >= 0) & (sa < size) & (sb >= 0) & (sb < size)
+                i = np.clip((sb / self.cell_m).astype(int), 0, k - 1)
+                j = np.clip((sa / self.cell_m).astype(int), 0, k - 1)
+                total += np.where(inside, np.where(self.cells[i, j] > 0, 0.90, 0.05), 0.0).astype(np.float32)
+                covered += inside
+        n = float(samples * samples)
+        paper = (total / n * shade[on])[:, None]
+        rgb[on] = paper + (1.0 - covered / n)[:, None] * rgb[on]
 
 
 def marker_cells(marker_id: int, dictionary: str = MARKER_DICTIONARY) -> np.ndarray:

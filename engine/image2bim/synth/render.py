@@ -126,7 +126,7 @@ class Renderer:
             shade = AMBIENT + (1 - AMBIENT) * np.clip(n_dot_l, 0.0, 1.0)
             colour = albedo(points, mesh.materials[prim], footprint) * shade[:, None]
             for decal in self.decals:  # printed markers on the walls
-                decal.paint(points, colour, shade)
+                decal.paint(points, colour, shade, K, pose)
             rgb[sel] = colour
         if self._portals is not None:
             pans = self._portals.cast_rays(self._o3d.core.Tensor(rays))
