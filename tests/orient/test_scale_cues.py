@@ -166,8 +166,9 @@ def _antialiased_marker(cells, centre, side_px, angle, shape=(90, 90), supersamp
 
 def test_a_small_blurred_marker_is_measured_at_its_edges_not_inside_them():
     """16 px per edge, antialiased, turned up to 0.3 rad: the edges found give the square's size
-    within 0.15 % on average and its corners within 0.2 px in the median (profiles laid once across
-    OpenCV's inward corners read 0.7 % small, corners 0.29 px off)."""
+    within 0.15 % in every view and its worst corner within 0.12 px in the median (profiles laid
+    once across OpenCV's inward corners read 0.7 % small, corners 0.29 px off; profiles half a cell
+    long over the middle 60 % of each side, 0.21 % and 0.16 px)."""
     from image2bim.orient.markers import detect
     from image2bim.synth.extras import marker_cells
 
@@ -183,4 +184,4 @@ def test_a_small_blurred_marker_is_measured_at_its_edges_not_inside_them():
         true_side = np.mean([np.linalg.norm(truth[(k + 1) % 4] - truth[k]) for k in range(4)])
         errors.append(side / true_side - 1.0)
         corner_errors.append(np.max(np.linalg.norm(found - truth, axis=1)))
-    assert len(errors) >= 8 and abs(np.mean(errors)) < 0.0015 and np.median(corner_errors) < 0.2
+    assert len(errors) >= 8 and np.max(np.abs(errors)) < 0.0015 and np.median(corner_errors) < 0.12

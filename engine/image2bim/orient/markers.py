@@ -24,6 +24,18 @@ from ..geometry.camera import View
 from ..options import OrientOptions
 from .cues import ScaleCue
 
+PROFILE_REACH_CELLS = 0.7
+"""How far each profile across a marker edge reaches to each side, in cells. The black border and
+the white margin are a cell wide; a blurred edge's ramp is about a pixel each way, so at half a cell
+(1.6 px on a 20 px marker) a profile's ends still lay on it, and its levels read each other's
+(corners 0.20 -> 0.13 px rms on rendered rooms, 0.088 -> 0.048 px on antialiased test markers);
+short of a whole cell, the profile stays off the margin's outer edge and the bits inside."""
+PROFILE_SPAN = (0.1, 0.9)
+"""The part of each side, between its corners, that profiles are laid across: clear of the corners,
+where OpenCV's first estimate can be most of a cell off."""
+PROFILES_PER_PX = 2.0
+"""Profiles laid across an edge for each pixel of its length."""
+
 
 def detect(gray: np.ndarray, dictionary: str) -> dict[int, np.ndarray]:
     """Marker id -> (4, 2) corners in COLMAP pixel coordinates (centres at +0.5), in marker order."""
@@ -53,9 +65,10 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray, cells: int, passes: in
 
     OpenCV's sub-pixel corner search pulls each corner about 0.3 px into the black square (measured
     on rendered markers), which biases the scale by a percent at 25 px per edge. Instead, along
-    the middle 60 % of each side the grey profile across the edge (half a cell each way: white
-    margin outside, black border inside) gives where it crosses halfway between its dark and its
-    light level; a line through those crossings is the edge, and adjacent edges meet at a corner.
+    the middle 80 % of each side (``PROFILE_SPAN``), two a pixel, the grey profile across the edge
+    (``PROFILE_REACH_CELLS`` of a cell each way: white margin outside, black border inside) gives
+    where it crosses halfway between its dark and its light level; a line through those crossings
+    is the edge, and adjacent edges meet at a corner.
     The profiles are then laid again across the edges found, ``passes`` times in all: laid across
     OpenCV's inward corners, a profile's light end still lies on a blurred edge's ramp, so its
     light level reads low and the edge comes out inside (half a percent of the size at 16 px per
@@ -108,11 +121,12 @@ def _edge_line(img: np.ndarray, corners: np.ndarray, k: int, cells: int) -> tupl
     out = np.array([along[1], -along[0]])
     if (0.5 * (a + b) - corners.mean(axis=0)) @ out < 0:
         out = -out
-    # Half a cell across this edge, pixels: the black border and the white margin are a cell wide
-    # across it, which on a foreshortened marker is far less than a cell along it.
+    # The reach across this edge, pixels, in cells across it: the black border and the white margin
+    # are a cell wide across it, which on a foreshortened marker is far less than a cell along it.
     across = 0.5 * abs((corners[(k + 2) % 4] - b) @ out) + 0.5 * abs((corners[k - 1] - a) @ out)
-    half = max(0.5 * across / cells, 1.0)
-    ts = np.linspace(0.2, 0.8, max(5, int(0.6 * side)))
+    half = max(PROFILE_REACH_CELLS * across / cells, 1.0)
+    lo, hi = PROFILE_SPAN
+    ts = np.linspace(lo, hi, max(5, int(PROFILES_PER_PX * (hi - lo) * side)))
     offsets = np.linspace(-half, half, max(7, int(8 * half)))
     pts = (a[None, None, :] + (b - a)[None, None, :] * ts[:, None, None]
            + out[None, None, :] * offsets[None, :, None])
