@@ -325,6 +325,31 @@ def test_a_farther_wall_seen_through_an_open_doorway_is_not_measured_as_a_door()
     assert cue.factor == pytest.approx(1.0, abs=0.03)  # its wall-called leaf points lower its top a little
 
 
+def test_a_doors_frame_runs_along_the_wall_it_stands_in_not_along_its_own_few_points():
+    """14 door points bunched on a 1 m door have an axis well off their wall's (10.6 degrees on an
+    unseen angled room, which put the face the masks' top is read on behind the face): the frame
+    takes the direction of the wall points beside the door, and keeps the points' own where those
+    are two walls of a corner."""
+    from image2bim.orient.doors import DoorFrame
+
+    rng = np.random.default_rng(6)
+    door = np.column_stack([rng.normal(0.0, 0.08, 14), rng.normal(0.0, 0.05, 14), rng.uniform(0.0, 2.0, 14)])
+    door[:, :2] = door[:, :2] @ np.array([[1.0, 0.4], [0.0, 1.0]])  # their spread slanted across the wall
+    wall = np.column_stack([rng.uniform(-2.5, 2.5, 600), rng.normal(0.0, 0.01, 600), rng.uniform(0.0, 2.8, 600)])
+    opts = OrientOptions()
+    own = DoorFrame.of(door, opts.door_span_trim_pct)
+    assert math.degrees(math.acos(abs(own.along[0]))) > 5.0
+    frame = own.on_wall(door, wall, 2.0, opts, opts.door_span_trim_pct)
+    assert abs(frame.along[0]) > math.cos(math.radians(0.5)) and frame.along @ frame.across == pytest.approx(0.0)
+    assert np.abs(frame.across_of(wall)).max() < 0.05 and frame.u0 < 0.0 < frame.u1
+    # Two walls of a corner beside it: no one line, so the door's own axis stays.
+    side = np.column_stack([rng.normal(0.3, 0.01, 600), rng.uniform(0.0, 1.0, 600), rng.uniform(0.0, 2.8, 600)])
+    corner = np.concatenate([wall[wall[:, 0] < 0.3], side])
+    assert own.on_wall(door, corner, 2.0, opts, opts.door_span_trim_pct) is own
+    # Too few wall points beside it: unchanged.
+    assert own.on_wall(door, wall[:5], 2.0, opts, opts.door_span_trim_pct) is own
+
+
 def test_a_door_whose_top_no_photo_shows_is_not_a_measure_and_alone_leaves_no_door_cue():
     """Raised to where the masks show it running out of the photos, a door's top is a lower bound, and
     so is its height: plain rooms of two unseen seeds were 5.7 and 11.2 % short that way, saying 3.0

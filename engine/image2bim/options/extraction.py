@@ -234,6 +234,10 @@ class OrientOptions:
     """Fewer such wall points: the face is where the masks show the wall meeting the floor beside the
     door (at least this many such contacts, ``door_masks.MaskViews.faces_from_floor_line``), else the
     top edge is read on the leaf's plane."""
+    door_wall_line_ratio: float = 0.15
+    """A door's frame turns to the wall points beside it (``doors.DoorFrame.on_wall``) only when they
+    lie along one line: their second principal spread at most this share of their first (a straight
+    wall 3.7 units long gave 0.018; two walls of a corner, far more)."""
     door_mask_lines: int = 5
     """Vertical lines across a door's middle that are projected into every mask."""
     door_mask_line_inset: float = 0.2

@@ -241,7 +241,8 @@ class _DoorLines(NamedTuple):
         rough = hi - lo
         if rough <= 0:
             return None
-        frame = DoorFrame.of(door, options.door_span_trim_pct)
+        frame = DoorFrame.of(door, options.door_span_trim_pct).on_wall(door, walls, rough, options,
+                                                                       options.door_span_trim_pct)
         centre, along, across, u0, u1 = frame.centre, frame.along, frame.across, frame.u0, frame.u1
         wu, wn = frame.along_of(walls), frame.across_of(walls)
         beside = (np.abs(wu) <= 0.5 * (u1 - u0) + 0.5 * rough) & \

@@ -31,8 +31,9 @@ class DoorFrame:
     """A door's local plan frame from its points (rotated sfm frame, sfm units).
 
     ``centre`` (2,) the points' plan mean; ``along`` and ``across`` unit plan vectors along and
-    across its wall (principal axes of the points); ``u0``, ``u1`` its span along the wall, the
-    ``span_trim_pct`` and 100 minus that percentiles of its points (a door's ends are ragged).
+    across its wall (principal axes of the points, or of the wall's beside it: ``on_wall``); ``u0``,
+    ``u1`` its span along the wall, the ``span_trim_pct`` and 100 minus that percentiles of its
+    points (a door's ends are ragged).
     """
 
     centre: np.ndarray
@@ -48,6 +49,34 @@ class DoorFrame:
         along, across = vt[0], vt[1]
         u0, u1 = np.percentile((door[:, :2] - centre) @ along, [span_trim_pct, 100.0 - span_trim_pct])
         return DoorFrame(centre, along, across, float(u0), float(u1))
+
+    def on_wall(self, door: np.ndarray, walls: np.ndarray, rough: float, options: OrientOptions,
+                span_trim_pct: float) -> "DoorFrame":
+        """This frame turned to the direction of the wall the door stands in: the principal axis of
+        the wall points beside it (as ``door_masks`` takes them for the face: within half the
+        ``rough`` height past its ends, ``door_face_search_fraction`` of it across), found twice,
+        the second time in the box the first one turned. A door's own points are few and bunched
+        (14 on an unseen angled room's door): their axis was 10.6 degrees off the wall's, so the
+        wall points beside it smeared across the "face" the masks' top is read on, which came out
+        behind the face, and the top 1.5 cm high (the door cue 0.75 % off, saying 0.24 %).
+        Unchanged when fewer than ``door_face_min_points`` wall points are beside it, or when they
+        do not lie along one line (``door_wall_line_ratio``: a corner)."""
+        frame = self
+        for _ in range(2):
+            wu, wn = frame.along_of(walls), frame.across_of(walls)
+            beside = walls[(np.abs(wu) <= 0.5 * (frame.u1 - frame.u0) + 0.5 * rough)
+                           & (np.abs(wn) <= options.door_face_search_fraction * rough), :2]
+            if len(beside) < max(options.door_face_min_points, 2):
+                return frame
+            _, sv, vt = np.linalg.svd(beside - beside.mean(axis=0), full_matrices=False)
+            if not sv[0] > 0 or sv[1] > options.door_wall_line_ratio * sv[0]:
+                return frame
+            along = vt[0] if vt[0] @ frame.along >= 0 else -vt[0]
+            across = np.array([-along[1], along[0]])
+            across = across if across @ frame.across >= 0 else -across
+            u0, u1 = np.percentile((door[:, :2] - frame.centre) @ along, [span_trim_pct, 100.0 - span_trim_pct])
+            frame = DoorFrame(frame.centre, along, across, float(u0), float(u1))
+        return frame
 
     def along_of(self, points: np.ndarray) -> np.ndarray:
         """(n,) position of (n, 2+) points along the wall from the centre."""
@@ -163,7 +192,8 @@ def seen_through(door: np.ndarray, walls: np.ndarray, options: OrientOptions) ->
     own plane among that wall's points seen directly (rotated sfm frame, sfm units)."""
     p = options.door_extent_percentile / 100.0
     lo, hi = np.percentile(door[:, 2], [100.0 * p, 100.0 * (1.0 - p)])
-    frame = DoorFrame.of(door, options.door_span_trim_pct)
+    frame = DoorFrame.of(door, options.door_span_trim_pct).on_wall(door, walls, (hi - lo) / (1.0 - 2.0 * p),
+                                                                   options, options.door_span_trim_pct)
     inset = options.door_mask_line_inset * (frame.u1 - frame.u0)
     leaf = float(np.median(frame.across_of(door)))
     band = options.door_through_band_fraction * (hi - lo) / (1.0 - 2.0 * p)
@@ -201,7 +231,8 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
     rough = (hi - lo) / (1.0 - 2.0 * p)  # exact for points spread evenly over the door
     if rough <= 0:
         return DoorMeasure(0.0, 0.0, 0.0, "", "")
-    frame = DoorFrame.of(door, options.door_span_trim_pct)
+    frame = DoorFrame.of(door, options.door_span_trim_pct).on_wall(door, walls, rough, options,
+                                                                   options.door_span_trim_pct)
     centre, u0, u1 = frame.centre, frame.u0, frame.u1
     reach = options.door_neighbour_fraction * rough
     var = 0.0  # squared uncertainty of top and bottom, sfm units^2
