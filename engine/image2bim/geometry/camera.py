@@ -102,11 +102,17 @@ def project(points_world: np.ndarray, K: Intrinsics, pose: Pose) -> tuple[np.nda
 def pixel_rays(K: Intrinsics, pose: Pose, pixels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """World-frame rays through pixel positions (n, 2): origins (n, 3) and unit directions (n, 3)."""
     pixels = np.asarray(pixels, dtype=float)
-    d_cam = np.stack([(pixels[:, 0] - K.cx) / K.fx, (pixels[:, 1] - K.cy) / K.fy,
-                      np.ones(len(pixels))], axis=1)
+    # Filled in place rather than stacked and normed through np.linalg (the same floats): the openings
+    # stage calls this once for each of thousands of mask components, where the wrappers were most of it.
+    d_cam = np.empty((len(pixels), 3))
+    d_cam[:, 0] = (pixels[:, 0] - K.cx) / K.fx
+    d_cam[:, 1] = (pixels[:, 1] - K.cy) / K.fy
+    d_cam[:, 2] = 1.0
     d_world = d_cam @ pose.R  # R.T @ d for each row
-    d_world /= np.linalg.norm(d_world, axis=1, keepdims=True)
-    return np.broadcast_to(pose.center, d_world.shape).copy(), d_world
+    d_world /= np.sqrt(np.add.reduce(d_world * d_world, axis=1))[:, None]
+    origins = np.empty_like(d_world)
+    origins[:] = pose.center
+    return origins, d_world
 
 
 @dataclass(frozen=True)

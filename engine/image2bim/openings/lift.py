@@ -279,8 +279,11 @@ def lift_component(wall: WallFace, wi: int, view, vi, kind, comp, ci, stat, opti
     good = np.isfinite(t) & (t > 1e-6)
     if good.sum() < 4:
         return None
-    uz_all = np.full((len(corners), 2), np.nan)
-    uz_all[good] = wall.to_wall(o[good] + d[good] * t[good, None])[:, :2]
+    if good.all():
+        uz_all = wall.to_wall(o + d * t[:, None])[:, :2]
+    else:
+        uz_all = np.full((len(corners), 2), np.nan)
+        uz_all[good] = wall.to_wall(o[good] + d[good] * t[good, None])[:, :2]
     uz, border = uz_all[good], corner_border[good]
     per_px = uz_all.reshape(-1, 4, 2)
     if good.all():  # the usual case; the NaN-aware reductions below cost 1 ms a component
@@ -356,7 +359,12 @@ def outline_box(lo_px: np.ndarray, hi_px: np.ndarray, footprint: np.ndarray, low
         span = float(centre.max() - centre.min())
         strips = np.floor((centre - centre.min()) / max(width, span / _MAX_STRIPS, 1e-12)).astype(np.int64)
         order = np.argsort(strips, kind="stable")
-        starts = np.r_[0, np.flatnonzero(np.diff(strips[order])) + 1]
+        # Where each strip's run starts in the sorted order (np.r_ with np.diff took 55 us a call).
+        ranked = strips[order]
+        change = np.empty(len(ranked), bool)
+        change[0] = True
+        np.not_equal(ranked[1:], ranked[:-1], out=change[1:])
+        starts = np.flatnonzero(change)
         lows = np.minimum.reduceat(lo[order, axis], starts)
         box[2 * axis] = float(lows.min() if (axis == 1 and lowest_bottom) else median(lows))
         box[2 * axis + 1] = float(median(np.maximum.reduceat(hi[order, axis], starts)))

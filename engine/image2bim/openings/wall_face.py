@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..artifacts.walls import Wall
-from ..geometry.camera import View, project
+from ..geometry.camera import View
 from ..options import OpeningOptions
 
 
@@ -54,7 +54,9 @@ class WallFace:
     def to_wall(self, points: np.ndarray) -> np.ndarray:
         """(n, 3) world points -> (n, 3) wall coordinates u, z, n."""
         rel = points[:, :2] - self.start
-        return np.stack([rel @ self.direction, points[:, 2], rel @ self.normal], axis=1)
+        out = np.empty((len(points), 3))
+        out[:, 0], out[:, 1], out[:, 2] = rel @ self.direction, points[:, 2], rel @ self.normal
+        return out
 
     def to_world(self, u: float, z: float, n: float = 0.0) -> np.ndarray:
         xy = self.start + self.direction * u + self.normal * n
@@ -70,9 +72,10 @@ class WallFace:
         n3 = np.array([self.normal[0], self.normal[1], 0.0])
         denom = dirs @ n3
         plane = self.start if side > 0 else self.start - self.normal * self.thickness
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = ((np.array([plane[0], plane[1], 0.0]) - origins) @ n3) / denom
-        t[~np.isfinite(t) | (np.abs(denom) < 1e-9)] = np.inf
+        # Divided only where the ray is not parallel (np.errstate cost more than the division).
+        t = np.divide((np.array([plane[0], plane[1], 0.0]) - origins) @ n3, denom, out=np.full(len(denom), np.inf),
+                      where=np.abs(denom) >= 1e-9)
+        t[~np.isfinite(t)] = np.inf
         return t
 
 
@@ -126,11 +129,16 @@ def views_expecting(walls, wall_index, centre, views: list[View], margin: float)
     """How many views have ``centre`` (on wall ``wall_index``'s face) in their image, unoccluded."""
     if not views:
         return 0
-    inside = np.zeros(len(views), bool)
-    for i, v in enumerate(views):
-        k = v.intrinsics
-        uv, z = project(centre[None], k, v.pose)
-        inside[i] = z[0] > 0 and 0 <= uv[0, 0] < k.width and 0 <= uv[0, 1] < k.height
+    # All views at once (a projection a view took 33 us, 150 views for each of a facade's 145 openings).
+    rot = np.array([v.pose.R for v in views])
+    pc = rot @ np.asarray(centre, dtype=float) + np.array([v.pose.t for v in views])  # camera frames
+    k = np.array([[v.intrinsics.fx, v.intrinsics.fy, v.intrinsics.cx, v.intrinsics.cy, v.intrinsics.width,
+                   v.intrinsics.height] for v in views])
+    z = pc[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = k[:, 0] * pc[:, 0] / z + k[:, 2]
+        v_ = k[:, 1] * pc[:, 1] / z + k[:, 3]
+    inside = (z > 0) & (0 <= u) & (u < k[:, 4]) & (0 <= v_) & (v_ < k[:, 5])
     origins = np.array([v.pose.center for v in views])
     dirs = centre - origins
     dirs /= np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)
