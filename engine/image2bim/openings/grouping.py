@@ -123,18 +123,32 @@ def greedy_groups(rects: list[Rect], min_overlap: float, margin: float) -> list[
     return groups
 
 
-def agreement(boxes: np.ndarray, min_iou: float, chunk: int = 1024) -> np.ndarray:
-    """Per box (u0, u1, z0, z1): how many other boxes overlap it with IoU >= ``min_iou``."""
+def agreement(boxes: np.ndarray, min_iou: float, chunk: int = 128) -> np.ndarray:
+    """Per box (u0, u1, z0, z1): how many other boxes overlap it with IoU >= ``min_iou``.
+
+    Boxes go in chunks of ``chunk`` in the order of their u0, each against only the boxes whose u
+    span reaches the chunk's: the rest do not overlap them, and with ``min_iou`` above 0 cannot
+    count (a facade wall's 2,000 rectangles were 4 M pairs, most of them windows apart)."""
     n = len(boxes)
     out = np.zeros(n, int)
     area = np.clip(boxes[:, 1] - boxes[:, 0], 0, None) * np.clip(boxes[:, 3] - boxes[:, 2], 0, None)
+    if n == 0:
+        return out
+    order = np.argsort(boxes[:, 0], kind="stable") if min_iou > 0 else np.arange(n)
     for a in range(0, n, chunk):
-        b = boxes[a:a + chunk]
-        iu = np.clip(np.minimum(b[:, None, 1], boxes[None, :, 1]) - np.maximum(b[:, None, 0], boxes[None, :, 0]), 0, None)
-        iz = np.clip(np.minimum(b[:, None, 3], boxes[None, :, 3]) - np.maximum(b[:, None, 2], boxes[None, :, 2]), 0, None)
+        rows = order[a:a + chunk]
+        b = boxes[rows]
+        if min_iou > 0 and np.isfinite(b[:, :2]).any():
+            lo, hi = np.nanmin(b[:, 0]), np.nanmax(b[:, 1])
+            cols = np.flatnonzero((boxes[:, 0] < hi) & (boxes[:, 1] > lo))
+        else:
+            cols = np.arange(n)
+        c = boxes[cols]
+        iu = np.clip(np.minimum(b[:, None, 1], c[None, :, 1]) - np.maximum(b[:, None, 0], c[None, :, 0]), 0, None)
+        iz = np.clip(np.minimum(b[:, None, 3], c[None, :, 3]) - np.maximum(b[:, None, 2], c[None, :, 2]), 0, None)
         inter = iu * iz
-        union = area[a:a + chunk, None] + area[None, :] - inter
+        union = area[rows, None] + area[None, cols] - inter
         with np.errstate(invalid="ignore", divide="ignore"):
             iou = np.where(union > 0, inter / union, 0.0)
-        out[a:a + chunk] = np.sum(iou >= min_iou, axis=1) - 1
+        out[rows] = np.sum(iou >= min_iou, axis=1) - 1
     return out
