@@ -339,15 +339,15 @@ def test_a_doors_frame_runs_along_the_wall_it_stands_in_not_along_its_own_few_po
     opts = OrientOptions()
     own = DoorFrame.of(door, opts.door_span_trim_pct)
     assert math.degrees(math.acos(abs(own.along[0]))) > 5.0
-    frame = own.on_wall(door, wall, 2.0, opts, opts.door_span_trim_pct)
+    frame = own.on_wall(door, wall, 2.0, opts)
     assert abs(frame.along[0]) > math.cos(math.radians(0.5)) and frame.along @ frame.across == pytest.approx(0.0)
     assert np.abs(frame.across_of(wall)).max() < 0.05 and frame.u0 < 0.0 < frame.u1
     # Two walls of a corner beside it: no one line, so the door's own axis stays.
     side = np.column_stack([rng.normal(0.3, 0.01, 600), rng.uniform(0.0, 1.0, 600), rng.uniform(0.0, 2.8, 600)])
     corner = np.concatenate([wall[wall[:, 0] < 0.3], side])
-    assert own.on_wall(door, corner, 2.0, opts, opts.door_span_trim_pct) is own
+    assert own.on_wall(door, corner, 2.0, opts) is own
     # Too few wall points beside it: unchanged.
-    assert own.on_wall(door, wall[:5], 2.0, opts, opts.door_span_trim_pct) is own
+    assert own.on_wall(door, wall[:5], 2.0, opts) is own
 
 
 def test_a_door_whose_top_no_photo_shows_is_not_a_measure_and_alone_leaves_no_door_cue():

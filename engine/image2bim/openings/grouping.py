@@ -134,7 +134,7 @@ def agreement(boxes: np.ndarray, min_iou: float, chunk: int = 128) -> np.ndarray
     area = np.clip(boxes[:, 1] - boxes[:, 0], 0, None) * np.clip(boxes[:, 3] - boxes[:, 2], 0, None)
     if n == 0:
         return out
-    order = np.argsort(boxes[:, 0], kind="stable") if min_iou > 0 else np.arange(n)
+    order = np.argsort(boxes[:, 0], kind="stable")
     for a in range(0, n, chunk):
         rows = order[a:a + chunk]
         b = boxes[rows]

@@ -136,9 +136,9 @@ def views_expecting(walls, wall_index, centre, views: list[View], margin: float)
                    v.intrinsics.height] for v in views])
     z = pc[:, 2]
     with np.errstate(divide="ignore", invalid="ignore"):
-        u = k[:, 0] * pc[:, 0] / z + k[:, 2]
-        v_ = k[:, 1] * pc[:, 1] / z + k[:, 3]
-    inside = (z > 0) & (0 <= u) & (u < k[:, 4]) & (0 <= v_) & (v_ < k[:, 5])
+        px = k[:, 0] * pc[:, 0] / z + k[:, 2]
+        py = k[:, 1] * pc[:, 1] / z + k[:, 3]
+    inside = (z > 0) & (0 <= px) & (px < k[:, 4]) & (0 <= py) & (py < k[:, 5])
     origins = np.array([v.pose.center for v in views])
     dirs = centre - origins
     dirs /= np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)

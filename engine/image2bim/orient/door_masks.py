@@ -19,7 +19,7 @@ from ..geometry.robust import MAD_TO_SIGMA, weighted_median
 from ..labels import DOOR
 from ..options import OrientOptions
 from ..workspace import Workspace
-from .doors import MEDIAN_SE_FACTOR, DoorFrame
+from .doors import MEDIAN_SE_FACTOR, DoorFrame, door_frame
 
 
 class Edges(NamedTuple):
@@ -241,8 +241,7 @@ class _DoorLines(NamedTuple):
         rough = hi - lo
         if rough <= 0:
             return None
-        frame = DoorFrame.of(door, options.door_span_trim_pct).on_wall(door, walls, rough, options,
-                                                                       options.door_span_trim_pct)
+        frame = door_frame(door, walls, rough, options)
         centre, along, across, u0, u1 = frame.centre, frame.along, frame.across, frame.u0, frame.u1
         wu, wn = frame.along_of(walls), frame.across_of(walls)
         beside = (np.abs(wu) <= 0.5 * (u1 - u0) + 0.5 * rough) & \

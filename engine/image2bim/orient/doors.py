@@ -50,8 +50,7 @@ class DoorFrame:
         u0, u1 = np.percentile((door[:, :2] - centre) @ along, [span_trim_pct, 100.0 - span_trim_pct])
         return DoorFrame(centre, along, across, float(u0), float(u1))
 
-    def on_wall(self, door: np.ndarray, walls: np.ndarray, rough: float, options: OrientOptions,
-                span_trim_pct: float) -> "DoorFrame":
+    def on_wall(self, door: np.ndarray, walls: np.ndarray, rough: float, options: OrientOptions) -> "DoorFrame":
         """This frame turned to the direction of the wall the door stands in: the principal axis of
         the wall points beside it (as ``door_masks`` takes them for the face: within half the
         ``rough`` height past its ends, ``door_face_search_fraction`` of it across), found twice,
@@ -74,7 +73,8 @@ class DoorFrame:
             along = vt[0] if vt[0] @ frame.along >= 0 else -vt[0]
             across = np.array([-along[1], along[0]])
             across = across if across @ frame.across >= 0 else -across
-            u0, u1 = np.percentile((door[:, :2] - frame.centre) @ along, [span_trim_pct, 100.0 - span_trim_pct])
+            trim = options.door_span_trim_pct
+            u0, u1 = np.percentile((door[:, :2] - frame.centre) @ along, [trim, 100.0 - trim])
             frame = DoorFrame(frame.centre, along, across, float(u0), float(u1))
         return frame
 
@@ -86,6 +86,12 @@ class DoorFrame:
         """(n,) signed distance of (n, 2+) points across the wall from the centre."""
         return (points[:, :2] - self.centre) @ self.across
 
+
+
+def door_frame(door: np.ndarray, walls: np.ndarray, rough: float, options: OrientOptions) -> DoorFrame:
+    """The frame a door is measured in: its points' (``DoorFrame.of``), turned to its wall's
+    (``DoorFrame.on_wall``); ``rough`` its rough height (sfm units)."""
+    return DoorFrame.of(door, options.door_span_trim_pct).on_wall(door, walls, rough, options)
 
 @dataclass(frozen=True)
 class DoorMeasure:
@@ -192,8 +198,7 @@ def seen_through(door: np.ndarray, walls: np.ndarray, options: OrientOptions) ->
     own plane among that wall's points seen directly (rotated sfm frame, sfm units)."""
     p = options.door_extent_percentile / 100.0
     lo, hi = np.percentile(door[:, 2], [100.0 * p, 100.0 * (1.0 - p)])
-    frame = DoorFrame.of(door, options.door_span_trim_pct).on_wall(door, walls, (hi - lo) / (1.0 - 2.0 * p),
-                                                                   options, options.door_span_trim_pct)
+    frame = door_frame(door, walls, (hi - lo) / (1.0 - 2.0 * p), options)
     inset = options.door_mask_line_inset * (frame.u1 - frame.u0)
     leaf = float(np.median(frame.across_of(door)))
     band = options.door_through_band_fraction * (hi - lo) / (1.0 - 2.0 * p)
@@ -231,8 +236,7 @@ def one_door(door: np.ndarray, walls: np.ndarray, floor: np.ndarray, floor_z: fl
     rough = (hi - lo) / (1.0 - 2.0 * p)  # exact for points spread evenly over the door
     if rough <= 0:
         return DoorMeasure(0.0, 0.0, 0.0, "", "")
-    frame = DoorFrame.of(door, options.door_span_trim_pct).on_wall(door, walls, rough, options,
-                                                                   options.door_span_trim_pct)
+    frame = door_frame(door, walls, rough, options)
     centre, u0, u1 = frame.centre, frame.u0, frame.u1
     reach = options.door_neighbour_fraction * rough
     var = 0.0  # squared uncertainty of top and bottom, sfm units^2

@@ -130,9 +130,10 @@ def _frame_done(ws: Workspace, name: str, fingerprint: dict, image_sig: dict) ->
             and rec.get("mask") == mask_sig)
 
 
-def _write_png(path: Path, image: np.ndarray) -> None:
+def _written(write, *args) -> None:
+    """``write(*args)``, a file that cannot be written a StageError naming it."""
     try:
-        write_png(path, image)
+        write(*args)
     except OSError as exc:
         raise StageError(STAGE, str(exc)) from exc
 
@@ -182,15 +183,12 @@ def segment_frames(ws: Workspace, options, progress: Progress | None = None) -> 
         timing = {"read": time.perf_counter() - t_frame}
         labels, detections, masks = segmenter.label_map(image, timing)
         t_write = time.perf_counter()
-        try:
-            write_mask(ws, name, labels)
-        except OSError as exc:
-            raise StageError(STAGE, str(exc)) from exc
+        _written(write_mask, ws, name, labels)
         if options.preview_palette:
             import cv2
 
-            _write_png(ws.segment_preview_path(name),
-                       cv2.cvtColor(colour_labels(labels, options.preview_palette), cv2.COLOR_RGB2BGR))
+            _written(write_png, ws.segment_preview_path(name),
+                     cv2.cvtColor(colour_labels(labels, options.preview_palette), cv2.COLOR_RGB2BGR))
         dets = []
         for d, m in zip(detections, masks):
             item = d.to_dict()

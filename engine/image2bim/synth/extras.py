@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.camera import Pose
+from ..geometry.camera import Intrinsics, Pose
 
 MARKER_DICTIONARY = "DICT_4X4_50"
 DECAL_SAMPLES = 4
@@ -52,7 +52,7 @@ class Decal:
     def marker_size_m(self) -> float:
         return self.cell_m * (len(self.cells) - 2)
 
-    def paint(self, points: np.ndarray, rgb: np.ndarray, shade: np.ndarray, K, pose: Pose,
+    def paint(self, points: np.ndarray, rgb: np.ndarray, shade: np.ndarray, K: Intrinsics, pose: Pose,
               samples: int = DECAL_SAMPLES) -> None:
         """Overwrite ``rgb`` (n, 3) where ``points`` (n, 3, world frame) lie on the sheet (within 1 cm
         of its plane), with the sheet's mean over each pixel's area.
@@ -60,7 +60,7 @@ class Decal:
         A sensor integrates light over its pixel; a print sampled at the pixel centre alone has
         edges that jump a whole pixel, which puts a third of a pixel of noise into every marker
         corner (measured: 0.35 px rms with the true poses, a scale cue of 0.5-1 % from 20 px
-        markers) that no real photo has. ``K`` (``Intrinsics``) and ``pose`` (cam from world) are
+        markers) that no real photo has. ``K`` and ``pose`` (cam from world) are
         the view's. Each pixel's footprint on the sheet is the ray's derivative there (a pixel's
         step right and down), and ``samples`` x ``samples`` points across it are averaged; where
         one falls off the sheet, the wall's colour already in ``rgb`` stands for it.

@@ -30,6 +30,7 @@ import numpy as np
 from ..artifacts.walls import Wall
 from ..geometry import plan
 from ..options import WallOptions
+from .faces import Face
 
 
 def axis_angle(n: np.ndarray) -> float:
@@ -192,10 +193,10 @@ def drop_crossing_faces(faces: list, options: WallOptions) -> tuple[list, list[d
     cos_tol = math.cos(math.radians(options.merge_angle_deg))
     while True:
         worst = None
+        ends = [_face_ends(f) for f in faces]
         for i in range(len(faces)):
             for j in range(i + 1, len(faces)):
-                if plan.segment_crossing(*_face_ends(faces[i]), *_face_ends(faces[j]),
-                                         options.corner_snap_m, options.corner_snap_m) is None:
+                if plan.segment_crossing(*ends[i], *ends[j], options.corner_snap_m, options.corner_snap_m) is None:
                     continue
                 weak, strong = (i, j) if len(faces[i].points) < len(faces[j].points) else (j, i)
                 if worst is None or len(faces[weak].points) < len(faces[worst[0]].points):
@@ -225,8 +226,6 @@ def _continued(g, f, which: np.ndarray, options: WallOptions):
     """Face ``g`` with those of face ``f``'s points ``which`` that continue its own along its line (no
     gap wider than ``max_gap_m`` between them and its points), its offset refitted with its
     direction kept; and the indices of ``which`` that joined."""
-    from .faces import Face
-
     s = np.concatenate([g.points[:, :2] @ g.u, f.points[which, :2] @ g.u])
     order = np.argsort(s, kind="stable")
     runs = np.empty(len(s), np.int64)

@@ -82,8 +82,8 @@ def plan_directions(pieces: list[Piece], options: WallOptions) -> list[float]:
 def oblique_directions(pieces: list[Piece], directions: list[float], options: WallOptions) -> list[float]:
     """Directions (degrees modulo 180) of the pieces off every one of ``directions`` by more than
     ``snap_angle_deg``: clusters within that of the piece with the most contacts, each its pieces'
-    mean weighted by their contacts, where they come from ``boundary_oblique_min_views`` views or more and one of them is at
-    least twice ``corner_snap_m`` long: a shorter slanted run lies within a corner's reach at both
+    mean weighted by their contacts, where they come from ``boundary_oblique_min_views`` views or
+    more and one of them is at least twice ``corner_snap_m`` long: a shorter slanted run lies within a corner's reach at both
     ends. The floor lines rounding a house's corners gave such runs, 0.5-0.9 m, 5-16 degrees off,
     one or two views to an angle.
     The points' oblique faces need ``oblique_min_points``; an angled room's slanted wall, its points
